@@ -89,10 +89,23 @@ def run_info(args) -> int:
 def warmup(verbose: bool = False) -> tuple[int, float]:
     """Compile (and cache) every kernel for float32 and float64; returns
     ``(signatures compiled in this process, seconds)``."""
-    from ._kernels import _jit
+    from ._kernels import _jit, _store
 
     t0 = time.perf_counter()
     before = _jit.compiled_signatures()
+    limit = _store.STREAM_BYTES
+    try:
+        # a second round with every output "large": the kernels that can write with
+        # non-temporal stores compile that specialisation too
+        for stream_bytes in (limit, 0):
+            _store.STREAM_BYTES = stream_bytes
+            _warmup_modules(_jit.PARALLEL_THRESHOLD, verbose and stream_bytes == limit)
+    finally:
+        _store.STREAM_BYTES = limit
+    return _jit.compiled_signatures() - before, time.perf_counter() - t0
+
+
+def _warmup_modules(threshold: int, verbose: bool) -> None:
     for modname in WARMUP_MODULES:
         try:
             mod = importlib.import_module(modname)
@@ -102,11 +115,10 @@ def warmup(verbose: bool = False) -> tuple[int, float]:
         if fn is None:
             continue
         for dtype in (np.float32, np.float64):
-            for n in (2, _jit.PARALLEL_THRESHOLD):
+            for n in (2, threshold):
                 if verbose:
                     print(f"compiling {modname} {np.dtype(dtype).name} n={n}", flush=True)
                 fn(np.dtype(dtype), n)
-    return _jit.compiled_signatures() - before, time.perf_counter() - t0
 
 
 def run_warmup(args) -> int:

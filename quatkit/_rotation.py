@@ -8,6 +8,7 @@ import numpy as np
 
 from ._common import fast_pair, run_binary, run_unary
 from ._kernels import rotation as _k
+from ._kernels._store import stream_flag
 from ._validate import (
     F32,
     as_last,
@@ -86,7 +87,9 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
             q2, v2, o, o2 = fp
             n = o2.shape[0]
             if n:
-                badq, badv = _k.rotate_paired.pick(n)(q2, v2, o2, -1.0 if inverse else 1.0)
+                badq, badv = _k.rotate_paired.pick(n)(
+                    q2, v2, o2, -1.0 if inverse else 1.0, stream_flag(o2.nbytes)
+                )
                 if badq:
                     raise_bad_quat(q2, "q")
                 if badv:
@@ -106,12 +109,15 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
         if inverse:
             m = m.T
         v2 = flat(va, bshape, dt)
-        if _k.rotate_one.pick(n)(m, v2, target):
+        nt = stream_flag(target.nbytes)
+        if _k.rotate_one.pick(n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v2, target, nt):
             raise_nonfinite(va, "v")
         return finish_out(o, fo, target)
     q2 = flat(qa, bshape, dt)
     v2 = flat(va, bshape, dt)
-    badq, badv = _k.rotate_paired.pick(n)(q2, v2, target, -1.0 if inverse else 1.0)
+    badq, badv = _k.rotate_paired.pick(n)(
+        q2, v2, target, -1.0 if inverse else 1.0, stream_flag(target.nbytes)
+    )
     if badq:
         raise_bad_quat(qa, "q")
     if badv:
@@ -121,7 +127,7 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
     m = np.empty((1, 3, 3), dt)
-    if _k.to_matrix.serial(q.reshape(1, 4), m):
+    if _k.to_matrix.serial(q.reshape(1, 4), m, None):
         raise_bad_quat(q, "q")
     return m[0]
 
@@ -220,7 +226,7 @@ def to_matrix(q) -> np.ndarray:
     bshape = qa.shape[:-1]
     o = np.empty(bshape + (3, 3), qa.dtype)
     n = qa.size // 4
-    if n and _k.to_matrix.pick(n)(qa.reshape(-1, 4), o.reshape(-1, 3, 3)):
+    if n and _k.to_matrix.pick(n)(qa.reshape(-1, 4), o.reshape(-1, 3, 3), stream_flag(o.nbytes)):
         raise_bad_quat(qa, "q")
     return o
 

@@ -9,6 +9,9 @@ Environment switches
     do not cache compiled kernels on disk (default: cache, ``cache=True``).
 ``QUATKIT_PARALLEL_THRESHOLD=N``
     batch size from which the multi-threaded variant of a kernel is used.
+``QUATKIT_STREAM_BYTES=N``
+    output size in bytes from which the kernels that support it write with
+    non-temporal stores (:mod:`quatkit._kernels._store`).
 
 A cache location that cannot be written never breaks a call: the kernel is then simply
 compiled in memory.
@@ -21,7 +24,10 @@ import types
 
 import numba
 
-__all__ = ["CACHE", "PARALLEL_THRESHOLD", "scalar", "inline", "batch", "serial", "BatchKernel"]
+__all__ = [
+    "CACHE", "PARALLEL_THRESHOLD", "STREAM_BYTES", "scalar", "inline", "batch", "serial",
+    "BatchKernel",
+]  # fmt: skip
 
 
 def _env_flag(name: str, default: bool) -> bool:
@@ -38,6 +44,11 @@ CACHE: bool = _env_flag("QUATKIT_CACHE", True)
 # (13.4 vs 10.9 us for multiply) and is 1.5x faster at 2**12; 2**12 leaves a margin for
 # the thread start-up on a busier machine.
 PARALLEL_THRESHOLD: int = int(os.environ.get("QUATKIT_PARALLEL_THRESHOLD", 1 << 12))
+
+# Outputs from this size bypass the cache (8 MiB, the size of L3 here): a smaller result
+# is likely still in the cache when the caller reads it. benchmarks/bench_threshold.py
+# --stream measures both kinds of store on both sides of it.
+STREAM_BYTES: int = int(os.environ.get("QUATKIT_STREAM_BYTES", 1 << 23))
 
 # Never fastmath: it would drop NaN/inf semantics that the public layer relies on.
 _COMMON = dict(nogil=True, fastmath=False, error_model="numpy")

@@ -10,69 +10,99 @@ from ._jit import batch
 from ._layout import row_step as _step
 from ._mathfn import atan2, sincos
 from ._scalar import finite3, qrotate, valid_rotation
+from ._store import BLOCK, fence, put
 
 
 @batch
-def rotate_paired(q, v, out, sign):
+def rotate_paired(q, v, out, sign, stream):
     """``out[i] = rotate(q[i], v[i])``; ``sign = -1`` rotates by the inverse (``w → −w``
     is the conjugate up to an overall sign, which does not change the rotation)."""
     sq, sv = _step(q), _step(v)
+    total = out.shape[0]
     badq = 0
     badv = 0
-    for n in prange(out.shape[0]):
-        i, j = n * sq, n * sv
-        p = (q[i, 0], q[i, 1], q[i, 2], sign * q[i, 3])
-        u = (v[j, 0], v[j, 1], v[j, 2])
-        if not valid_rotation(p):
-            badq += 1
-        if not finite3(u):
-            badv += 1
-        r = qrotate(p, u)
-        out[n, 0] = r[0]
-        out[n, 1] = r[1]
-        out[n, 2] = r[2]
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        nq = 0
+        nv = 0
+        for n in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
+            i, j = n * sq, n * sv
+            p = (q[i, 0], q[i, 1], q[i, 2], sign * q[i, 3])
+            u = (v[j, 0], v[j, 1], v[j, 2])
+            if not valid_rotation(p):
+                nq += 1
+            if not finite3(u):
+                nv += 1
+            r = qrotate(p, u)
+            put(out, (n, 0), r[0], stream)
+            put(out, (n, 1), r[1], stream)
+            put(out, (n, 2), r[2], stream)
+        fence(stream)
+        badq += nq
+        badv += nv
     return badq, badv
 
 
 @batch
-def rotate_one(m, v, out):
+def rotate_one(m, c, d, shift, v, out, stream):
     """``out[i] = m @ v[i]`` for one 3×3 matrix ``m`` (made once from the quaternion:
-    9 multiplies a point instead of 15)."""
+    9 multiplies a point instead of 15); with ``shift``, ``m @ (v[i] - c) + d`` for
+    3-tuples ``c`` and ``d``, so the pivot and translation of a point-cloud transform
+    cost no extra pass. Returns the count of non-finite ``v[i]``."""
     m00, m01, m02 = m[0, 0], m[0, 1], m[0, 2]
     m10, m11, m12 = m[1, 0], m[1, 1], m[1, 2]
     m20, m21, m22 = m[2, 0], m[2, 1], m[2, 2]
+    total = out.shape[0]
     badv = 0
-    for i in prange(out.shape[0]):
-        x, y, z = v[i, 0], v[i, 1], v[i, 2]
-        if not finite3((x, y, z)):
-            badv += 1
-        out[i, 0] = m00 * x + m01 * y + m02 * z
-        out[i, 1] = m10 * x + m11 * y + m12 * z
-        out[i, 2] = m20 * x + m21 * y + m22 * z
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        nv = 0
+        for i in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
+            x, y, z = v[i, 0], v[i, 1], v[i, 2]
+            if not finite3((x, y, z)):
+                nv += 1
+            if shift:
+                x, y, z = x - c[0], y - c[1], z - c[2]
+                put(out, (i, 0), (m00 * x + m01 * y + m02 * z) + d[0], stream)
+                put(out, (i, 1), (m10 * x + m11 * y + m12 * z) + d[1], stream)
+                put(out, (i, 2), (m20 * x + m21 * y + m22 * z) + d[2], stream)
+            else:
+                put(out, (i, 0), m00 * x + m01 * y + m02 * z, stream)
+                put(out, (i, 1), m10 * x + m11 * y + m12 * z, stream)
+                put(out, (i, 2), m20 * x + m21 * y + m22 * z, stream)
+        fence(stream)
+        badv += nv
     return badv
 
 
+# the (c, d) of rotate_one without a shift
+NO_SHIFT = (0.0, 0.0, 0.0)
+
+
 @batch
-def to_matrix(q, out):
+def to_matrix(q, out, stream):
+    total = out.shape[0]
     bad = 0
-    for i in prange(out.shape[0]):
-        x, y, z, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
-        if not valid_rotation((x, y, z, w)):
-            bad += 1
-        n2 = x * x + y * y + z * z + w * w
-        s = 2.0 / n2
-        xx, yy, zz = s * x * x, s * y * y, s * z * z
-        xy, xz, yz = s * x * y, s * x * z, s * y * z
-        wx, wy, wz = s * w * x, s * w * y, s * w * z
-        out[i, 0, 0] = 1.0 - (yy + zz)
-        out[i, 0, 1] = xy - wz
-        out[i, 0, 2] = xz + wy
-        out[i, 1, 0] = xy + wz
-        out[i, 1, 1] = 1.0 - (xx + zz)
-        out[i, 1, 2] = yz - wx
-        out[i, 2, 0] = xz - wy
-        out[i, 2, 1] = yz + wx
-        out[i, 2, 2] = 1.0 - (xx + yy)
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        nb = 0
+        for i in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
+            x, y, z, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+            if not valid_rotation((x, y, z, w)):
+                nb += 1
+            n2 = x * x + y * y + z * z + w * w
+            s = 2.0 / n2
+            xx, yy, zz = s * x * x, s * y * y, s * z * z
+            xy, xz, yz = s * x * y, s * x * z, s * y * z
+            wx, wy, wz = s * w * x, s * w * y, s * w * z
+            put(out, (i, 0, 0), 1.0 - (yy + zz), stream)
+            put(out, (i, 0, 1), xy - wz, stream)
+            put(out, (i, 0, 2), xz + wy, stream)
+            put(out, (i, 1, 0), xy + wz, stream)
+            put(out, (i, 1, 1), 1.0 - (xx + zz), stream)
+            put(out, (i, 1, 2), yz - wx, stream)
+            put(out, (i, 2, 0), xz - wy, stream)
+            put(out, (i, 2, 1), yz + wx, stream)
+            put(out, (i, 2, 2), 1.0 - (xx + yy), stream)
+        fence(stream)
+        bad += nb
     return bad
 
 

@@ -242,7 +242,6 @@ def _run(src, sink, plan, chunk: int, bar: Progress, client) -> tuple[int, int]:
     """Transform every block; each write runs in a thread while the next block is read
     and transformed (at most one write in flight, so two buffers suffice)."""
     n = bad = 0
-    work = None
     pending = None
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="quatkit-write") as pool:
         try:
@@ -255,11 +254,7 @@ def _run(src, sink, plan, chunk: int, bar: Progress, client) -> tuple[int, int]:
                         bad += _remote(client, plan, b, pd, nd)
                     else:
                         if b.points is not None:
-                            k = b.points.shape[0]
-                            if pd.dtype != F64 and plan.shift_in is not None:
-                                if work is None or work.shape[0] < k:
-                                    work = np.empty((k, 3), F64)
-                            bad += plan.points(b.points, pd, work, PIPELINE_PARALLEL)
+                            bad += plan.points(b.points, pd, PIPELINE_PARALLEL)
                         if b.normals is not None:
                             plan.normals(b.normals, nd, PIPELINE_PARALLEL)
                     if b.points is not None:

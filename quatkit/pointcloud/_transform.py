@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._kernels import rotation as _k
+from .._kernels._store import stream_flag
 from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, shape_text
 
 __all__ = [
@@ -50,35 +51,22 @@ class Plan:
     pivot: np.ndarray
     translate: np.ndarray
 
-    def points(self, src: np.ndarray, dst: np.ndarray, work=None, parallel=True) -> int:
-        """Transform ``src`` (n, 3) into ``dst`` (n, 3); returns the non-finite count.
+    def points(self, src: np.ndarray, dst: np.ndarray, parallel=True) -> int:
+        """Transform ``src`` (n, 3) into ``dst`` (n, 3) in one pass; returns the
+        non-finite count.
 
-        ``dst`` may be ``src`` itself. ``work`` is an optional float64 (>= n, 3) buffer
-        used when ``dst`` is not float64 and a shift is needed.
+        ``dst`` may be ``src`` itself. Each point is computed in float64 and rounded
+        once to ``dst``'s dtype.
         """
         n = src.shape[0]
         if n == 0:
             return 0
-        kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
         c, d = self.shift_in, self.shift_out
-        if c is None and d is None:
-            return int(kern(self.matrix, src, dst))
-        if dst.dtype == F64:
-            w = dst
-        elif work is not None and work.shape[0] >= n:
-            w = work[:n]
-        else:
-            w = np.empty((n, 3), F64)
-        if c is not None:
-            np.subtract(src, c, out=w)
-            bad = kern(self.matrix, w, w)
-        else:
-            bad = kern(self.matrix, src, w)
-        if d is not None:
-            w += d
-        if w is not dst:
-            dst[...] = w
-        return int(bad)
+        shift = c is not None or d is not None
+        c3 = _k.NO_SHIFT if c is None else tuple(float(x) for x in c)
+        d3 = _k.NO_SHIFT if d is None else tuple(float(x) for x in d)
+        kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
+        return int(kern(self.matrix, c3, d3, shift, src, dst, stream_flag(dst.nbytes)))
 
     def normals(self, src: np.ndarray, dst: np.ndarray, parallel=True) -> int:
         """Rotate normals ``src`` (n, 3) into ``dst`` (never shifted)."""
@@ -86,7 +74,8 @@ class Plan:
         if n == 0:
             return 0
         kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
-        return int(kern(self.matrix, src, dst))
+        z = _k.NO_SHIFT
+        return int(kern(self.matrix, z, z, False, src, dst, stream_flag(dst.nbytes)))
 
 
 def _vec3(x, name: str) -> np.ndarray:

@@ -1,0 +1,95 @@
+"""Non-temporal stores for large outputs (quatkit._kernels._store): the same bits as
+plain stores, and the hint really reaches the compiled code."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import quatkit as qk
+from quatkit import pointcloud
+from quatkit._kernels import _store
+from quatkit._kernels import rotation as K
+
+# not a multiple of the store block, and above the parallel threshold
+N = 3 * _store.BLOCK + 517
+
+
+@pytest.fixture
+def always_stream(monkeypatch):
+    monkeypatch.setattr(_store, "STREAM_BYTES", 0)
+
+
+def _public(q, v):
+    return {
+        "rotate paired": qk.rotate(q, v),
+        "rotate inverse": qk.rotate(q, v, inverse=True),
+        "rotate one": qk.rotate(q[3], v),
+        "to_matrix": qk.to_matrix(q),
+        "points": pointcloud.transform_points(
+            v, q[0], about=(1.0, -2.0, 0.5), translate=(3, 0, 1)
+        ),
+        "points origin": pointcloud.transform_points(v, q[0]),
+        "normals": pointcloud.transform_normals(v, q[0]),
+    }
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_streamed_results_equal_plain_ones(dtype, monkeypatch):
+    q = qk.random(N, rng=7, dtype=dtype)
+    v = np.random.default_rng(8).normal(size=(N, 3)).astype(dtype)
+    plain = _public(q, v)
+    monkeypatch.setattr(_store, "STREAM_BYTES", 0)
+    streamed = _public(q, v)
+    for name, a in plain.items():
+        assert a.dtype == streamed[name].dtype, name
+        np.testing.assert_array_equal(streamed[name], a, err_msg=name)
+
+
+def test_streamed_results_match_scipy(always_stream):
+    q = qk.random(N, rng=1)
+    v = np.random.default_rng(2).normal(size=(N, 3))
+    r = Rotation.from_quat(q)
+    np.testing.assert_allclose(qk.rotate(q, v), r.apply(v), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qk.rotate(q[5], v), r[5].apply(v), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qk.to_matrix(q), r.as_matrix(), rtol=0, atol=1e-12)
+
+
+def test_streamed_in_place_and_bad_counts(always_stream):
+    q = qk.random(N, rng=3)
+    v = np.random.default_rng(4).normal(size=(N, 3))
+    want = qk.rotate(q, v)
+    qk.rotate(q, v, out=v)  # out is v itself
+    np.testing.assert_array_equal(v, want)
+    v[N - 1, 2] = np.nan
+    msg = r"1 element\(s\) with NaN or infinite values \(first at index 3588\)"
+    with pytest.raises(ValueError, match=msg):
+        qk.rotate(q[0], v)
+
+
+def test_large_outputs_stream_by_default():
+    assert _store.stream_flag(_store.STREAM_BYTES) is True
+    assert _store.stream_flag(_store.STREAM_BYTES - 1) is None
+
+
+@pytest.mark.parametrize("variant", ["serial", "parallel"])
+def test_the_hint_reaches_the_compiled_code(variant):
+    # LLVM merges the two stores of a run-time branch and drops the hint: the flag must
+    # select a specialisation, and that one must carry the hint
+    # a fresh, uncached build of the kernel body (numba cannot inspect cached code)
+    kern = numba.njit(nogil=True, parallel=variant == "parallel")(
+        getattr(K.rotate_one, variant).py_func
+    )
+    m = np.eye(3)
+    v = np.ones((8, 3))
+    z = K.NO_SHIFT
+    kern(m, z, z, False, v, np.empty_like(v), True)
+    kern(m, z, z, False, v, np.empty_like(v), None)
+    by_flag = {str(sig[-1]): sig for sig in kern.signatures if sig[-3] == sig[-2]}
+    streamed = kern.inspect_llvm(by_flag["bool"])
+    plain = kern.inspect_llvm(by_flag["none"])
+    assert "!nontemporal" in streamed and "!nontemporal" not in plain
+    if _store._X86:
+        assert "llvm.x86.sse.sfence" in streamed and "sfence" not in plain
