@@ -66,11 +66,15 @@ def _bench(benchmark, name, lib, n, dtype, include_prepare=False):
     if include_prepare:
         def fn():
             return impl.run(*impl.prepare(*inputs))
+        target, targs = fn, ()
     else:
         def fn():
             return impl.run(*args)
+        # the library's own function, called by pytest-benchmark itself: no wrapper call
+        # inside the timing (at N = 1 it would cost ~0.3 us of every library's time)
+        target, targs = impl.run, tuple(args)
     rounds, iterations = _rounds(fn)
-    benchmark.pedantic(fn, rounds=rounds, iterations=iterations, warmup_rounds=1)
+    benchmark.pedantic(target, args=targs, rounds=rounds, iterations=iterations, warmup_rounds=1)
     label = f"{lib} incl. from_quat" if include_prepare else lib
     record(name, label, n, benchmark)
 

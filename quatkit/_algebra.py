@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import run_binary, run_unary, scalarize
+from ._common import fast_pair, report_pair, run_binary, run_unary, scalarize
 from ._kernels import algebra as _k
+from ._kernels._jit import PARALLEL_THRESHOLD
 from ._validate import (
     F32,
     F64,
@@ -117,6 +118,14 @@ def multiply(a, b, out=None) -> np.ndarray:
     >>> multiply(i, j)  # i j = k
     array([0., 0., 1., 0.])
     """
+    if out is None:  # the common small call without run_binary's extra call layer
+        fp = fast_pair(a, b, 4, 4, 4)
+        if fp is not None:
+            a2, b2, o, o2, n = fp
+            k = _k.multiply.serial if n < PARALLEL_THRESHOLD else _k.multiply.parallel
+            if n and k(a2, b2, o2):
+                report_pair(a2, b2, ("a", "b"), (4, 4), None)
+            return o
     return run_binary(_k.multiply, a, b, out, ("a", "b"), (4, 4), (4,), None)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._kernels._jit import PARALLEL_THRESHOLD
 from ._validate import (
     F32,
     F64,
@@ -47,20 +48,34 @@ def run_unary(
     return finish_out(o, fo, target)
 
 
+_ND = np.ndarray
+
+
 def fast_pair(a, b, ka: int, kb: int, kout: int):
     """The cheap path for the most common calls: two ndarrays of one float dtype, each
     1-D (one element) or 2-D, with equal batch lengths or one of them single; no ``out``.
-    Returns ``(a2, b2, o, o2)`` (2-D inputs, the result and its 2-D view) or None."""
-    if type(a) is not np.ndarray or type(b) is not np.ndarray:
+    Returns ``(a2, b2, o, o2, n)`` (2-D inputs, the result, its 2-D view and its length)
+    or None. Every attribute read here costs ~0.1 us: one-element calls are dominated by
+    this function, so each is read once."""
+    if type(a) is not _ND or type(b) is not _ND:
         return None
     dt = a.dtype
-    if dt is not b.dtype or not (dt is F64 or dt is F32):
+    if dt is not b.dtype or (dt is not F64 and dt is not F32):
         return None
     sa = a.shape
     sb = b.shape
     na = len(sa)
     nb = len(sb)
-    if na == 1:
+    if na == 2:
+        if sa[1] != ka:
+            return None
+        n = sa[0]
+        if nb == 2:
+            if sb[1] != kb or sb[0] != n:
+                return None
+            o = np.empty((n, kout) if kout else (n,), dt)
+            return a, b, o, o, n
+    elif na == 1:
         if sa[0] != ka:
             return None
         a = a.reshape(1, ka)
@@ -68,20 +83,23 @@ def fast_pair(a, b, ka: int, kb: int, kout: int):
             if sb[0] != kb:
                 return None
             o2 = np.empty((1, kout) if kout else (1,), dt)
-            return a, b.reshape(1, kb), (o2[0] if kout else o2.reshape(())), o2
+            return a, b.reshape(1, kb), (o2[0] if kout else o2.reshape(())), o2, 1
+        if nb != 2 or sb[1] != kb:
+            return None
         n = sb[0]
-    elif na == 2 and sa[1] == ka:
-        n = sa[0]
+        o = np.empty((n, kout) if kout else (n,), dt)
+        return a, b, o, o, n
     else:
         return None
-    if nb == 1:
-        if sb[0] != kb:
-            return None
-        b = b.reshape(1, kb)
-    elif nb != 2 or sb[1] != kb or (na == 2 and sb[0] != n):
+    if nb != 1 or sb[0] != kb:
         return None
     o = np.empty((n, kout) if kout else (n,), dt)
-    return a, b, o, o
+    return a, b.reshape(1, kb), o, o, n
+
+
+def pick(kernel, n: int):
+    """``kernel.pick(n)`` without the method call."""
+    return kernel.serial if n < PARALLEL_THRESHOLD else kernel.parallel
 
 
 def run_binary(
@@ -105,10 +123,11 @@ def run_binary(
     if out is None and cin[0] and cin[1]:
         fp = fast_pair(a, b, cin[0], cin[1], cout[0] if cout else 0)
         if fp is not None:
-            a2, b2, o, o2 = fp
-            n = o2.shape[0]
-            if n and kernel.pick(n)(a2, b2, o2, *extra):
-                _report2(a2, b2, names, cin, need, report)
+            a2, b2, o, o2, n = fp
+            if n and (kernel.serial if n < PARALLEL_THRESHOLD else kernel.parallel)(
+                a2, b2, o2, *extra
+            ):
+                report_pair(a2, b2, names, cin, need, report)
             return o
     x = as_last(a, cin[0], names[0]) if cin[0] else as_float(a, names[0])
     y = as_last(b, cin[1], names[1]) if cin[1] else as_float(b, names[1])
@@ -124,11 +143,11 @@ def run_binary(
     target = fo if fo is not None else np.empty((n,) + cout, dt)
     bad = kernel.pick(n)(x2, y2, target, *extra)
     if bad:
-        _report2(x, y, names, cin, need, report)
+        report_pair(x, y, names, cin, need, report)
     return finish_out(o, fo, target)
 
 
-def _report2(a, b, names, cin, need, report=None):
+def report_pair(a, b, names, cin, need, report=None):
     if report is not None:
         report(a, b)
     else:

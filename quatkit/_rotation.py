@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
-from ._common import fast_pair, run_binary, run_unary
+from ._common import fast_pair, pick, run_binary, run_unary
 from ._kernels import rotation as _k
+from ._kernels._jit import PARALLEL_THRESHOLD
 from ._kernels._store import stream_flag
 from ._validate import (
     F32,
@@ -79,21 +80,19 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
     >>> np.round(rotate(qz90, [1.0, 0, 0]), 12)
     array([0., 1., 0.])
     """
-    # one-element and paired calls: the cheap path (one quaternion with many vectors
-    # goes the matrix way below)
-    if out is None and (getattr(q, "ndim", 0) == 2 or getattr(v, "size", 0) < 3 * _ONE_MIN):
+    # the cheap path for plain ndarrays (one quaternion with many vectors goes the
+    # matrix way)
+    if out is None:
         fp = fast_pair(q, v, 4, 3, 3)
         if fp is not None:
-            q2, v2, o, o2 = fp
-            n = o2.shape[0]
-            if n:
-                badq, badv = _k.rotate_paired.pick(n)(
-                    q2, v2, o2, -1.0 if inverse else 1.0, stream_flag(o2.nbytes)
-                )
-                if badq:
-                    raise_bad_quat(q2, "q")
-                if badv:
-                    raise_nonfinite(v2, "v")
+            q2, v2, o, o2, n = fp
+            if n < PARALLEL_THRESHOLD and (q2 is q or n < _ONE_MIN):  # one call inlined
+                if n:
+                    if _k.rotate_paired_small(q2, v2, o2, -1.0 if inverse else 1.0):
+                        raise_bad_quat(q2, "q")  # raises when q is the bad one
+                        raise_nonfinite(v2, "v")
+            else:
+                _rotate(q2, v2, o2, n, q2 is not q and n >= _ONE_MIN, inverse)
             return o
     qa = as_quat(q, "q")
     va = as_last(v, 3, "v")
@@ -104,25 +103,27 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
     if n == 0:
         return o
     target = fo if fo is not None else np.empty((n, 3), dt)
-    if qa.ndim == 1 and n >= _ONE_MIN:
-        m = _one_matrix(qa, dt)
+    one = qa.ndim == 1 and n >= _ONE_MIN
+    _rotate(qa if one else flat(qa, bshape, dt), flat(va, bshape, dt), target, n, one, inverse)
+    return finish_out(o, fo, target)
+
+
+def _rotate(q, v, out, n: int, one: bool, inverse: bool) -> None:
+    """Rotate the (n, 3) ``v`` into ``out``: by the single quaternion ``q`` (any shape
+    holding 4 values) through its matrix when ``one``, else pairwise (``q`` (n or 1, 4))."""
+    nt = stream_flag(out.nbytes) if n >= PARALLEL_THRESHOLD else None
+    if one:
+        m = _one_matrix(q, out.dtype)
         if inverse:
             m = m.T
-        v2 = flat(va, bshape, dt)
-        nt = stream_flag(target.nbytes)
-        if _k.rotate_one.pick(n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v2, target, nt):
-            raise_nonfinite(va, "v")
-        return finish_out(o, fo, target)
-    q2 = flat(qa, bshape, dt)
-    v2 = flat(va, bshape, dt)
-    badq, badv = _k.rotate_paired.pick(n)(
-        q2, v2, target, -1.0 if inverse else 1.0, stream_flag(target.nbytes)
-    )
+        if pick(_k.rotate_one, n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v, out, nt):
+            raise_nonfinite(v, "v")
+        return
+    badq, badv = pick(_k.rotate_paired, n)(q, v, out, -1.0 if inverse else 1.0, nt)
     if badq:
-        raise_bad_quat(qa, "q")
+        raise_bad_quat(q, "q")
     if badv:
-        raise_nonfinite(va, "v")
-    return finish_out(o, fo, target)
+        raise_nonfinite(v, "v")
 
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:

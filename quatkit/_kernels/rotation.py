@@ -6,7 +6,7 @@ import math
 
 from numba import prange
 
-from ._jit import batch
+from ._jit import batch, serial
 from ._layout import row_step as _step
 from ._mathfn import atan2, sincos
 from ._scalar import finite3, qrotate, valid_rotation
@@ -40,6 +40,18 @@ def rotate_paired(q, v, out, sign, stream):
         badq += nq
         badv += nv
     return badq, badv
+
+
+@serial
+def rotate_paired_small(q, v, out, sign):
+    """:func:`rotate_paired` serial with plain stores, for small batches; returns the
+    total count of bad quaternions and vectors. One argument fewer to convert at the
+    Python boundary and an int instead of a tuple back (~0.25 us of a one-element call)."""
+    badq, badv = _rotate_paired_serial(q, v, out, sign, None)
+    return badq + badv
+
+
+_rotate_paired_serial = rotate_paired.serial
 
 
 @batch
