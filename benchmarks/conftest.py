@@ -13,7 +13,18 @@ measured in the same session, against the speed targets below.
 
 from __future__ import annotations
 
-import numpy as np
+import os
+import sys
+
+# as `quatkit bench` does (quatkit/cli.py, BLAS_SPIN): idle OpenBLAS threads sleep at
+# once instead of spinning on the cores the next measurement needs. OpenBLAS reads this
+# when NumPy loads, so it must come first.
+os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
+if "numpy" in sys.modules:  # pragma: no cover - a plugin loaded NumPy before us
+    print("note: NumPy was loaded before benchmarks/conftest.py; "
+          "OPENBLAS_THREAD_TIMEOUT may not apply", file=sys.stderr)  # fmt: skip
+
+import numpy as np  # noqa: E402
 import pytest
 
 # (op, peer) -> minimum speed-up of quatkit over the peer, at N = --bench-n (float64)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # name -> module providing register(subparsers); imported only when the parser is built
@@ -46,7 +47,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# OpenBLAS keeps its idle threads spinning for a while after each call (scipy's apply and
+# as_matrix use it): on a 2-core machine the next 2-thread kernel then ran at half speed
+# (a 10**7-point rotation after Rotation.apply: 59.5 ms instead of 32.2 ms). With a short
+# timeout the threads sleep at once; scipy's own times do not change (61.2 vs 59.3 ms).
+BLAS_SPIN = ("OPENBLAS_THREAD_TIMEOUT", "4")
+
+
+def _bench_environment(argv: list[str] | None) -> None:
+    """``quatkit bench`` from the command line: run again with :data:`BLAS_SPIN` set
+    when the user has not set it (OpenBLAS reads it once, when NumPy loads it)."""
+    name, value = BLAS_SPIN
+    if argv is not None or os.name != "posix" or name in os.environ:
+        return
+    if sys.argv[1:2] != ["bench"]:
+        return
+    os.environ[name] = value
+    os.execv(sys.executable, [sys.executable, "-m", "quatkit", *sys.argv[1:]])
+
+
 def main(argv: list[str] | None = None) -> int:
+    _bench_environment(argv)
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "run", None):

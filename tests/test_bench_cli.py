@@ -154,3 +154,22 @@ def test_startup_probe_times_a_cold_and_a_cached_process():
         r = res[kind]
         assert r["import"] > 0 and r["first_call"] >= r["second_call"] > 0
         assert r["process"] > r["import"] and r["compile"] >= 0
+
+
+def test_command_line_bench_sets_the_blas_spin_timeout(tmp_path):
+    """`quatkit bench` from a shell runs with OPENBLAS_THREAD_TIMEOUT (unless the user
+    set it) and reports the value."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
+    for extra, want in (({}, "4"), ({"OPENBLAS_THREAD_TIMEOUT": "7"}, "7")):
+        out = tmp_path / f"b{want}.json"
+        cmd = [sys.executable, "-m", "quatkit", "bench", "--ops", "multiply", "--sizes", "10",
+               "--libs", "scipy", "--repeat", "3", "--json", str(out)]  # fmt: skip
+        r = subprocess.run(cmd, env={**env, **extra}, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        doc = json.loads(out.read_text())
+        assert doc["machine"]["openblas_thread_timeout"] == want
+        assert f"OPENBLAS_THREAD_TIMEOUT={want}" in r.stdout

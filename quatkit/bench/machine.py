@@ -60,6 +60,7 @@ def machine_info() -> dict:
         "max_threads": numba.config.NUMBA_NUM_THREADS,
         "last_level_cache": last_level_cache(),
         "svml": bool(getattr(numba.config, "USING_SVML", False)),
+        "openblas_thread_timeout": os.environ.get("OPENBLAS_THREAD_TIMEOUT"),
     }
 
 

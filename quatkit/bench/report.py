@@ -48,7 +48,8 @@ def header(doc: dict) -> list[str]:
     lines = [
         f"quatkit bench: {s['dtype']}, {m['cpu']} ({m['cpu_count']} CPUs), Python {m['python']}",
         f"numba threading layer {m['threading_layer']}, {m['threads']} thread(s)"
-        + (", SVML" if m.get("svml") else ", no SVML"),
+        + (", SVML" if m.get("svml") else ", no SVML")
+        + f"; OPENBLAS_THREAD_TIMEOUT={m.get('openblas_thread_timeout') or 'unset'}",
         f"versions: {libs}" + (f"; not installed: {', '.join(missing)}" if missing else ""),
         f"memory bandwidth: copy {bw['copy'] / 1e9:.1f} GB/s, triad {bw['triad'] / 1e9:.1f} GB/s"
         f" (arrays of {bw['array_bytes'] >> 20} MiB, median)",
