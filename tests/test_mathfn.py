@@ -60,6 +60,16 @@ def _atan2_fast_loop(y, x, out):
 
 
 @numba.njit
+def _atan2_lite_loop(y, x, out):
+    for i in range(x.shape[0]):
+        out[i] = mf.atan2_lite(y[i], x[i])
+
+
+# (loop, ulp bound, its domain of |y| + |x| as exponents of 10)
+ATAN2_VARIANTS = {"atan2": (_atan2_loop, 1.0, None), "lite": (_atan2_lite_loop, 3.0, (-270, 300))}
+
+
+@numba.njit
 def _atan2f_loop(y, x, out):
     for i in range(x.shape[0]):
         out[i] = mf.atan2f(y[i], x[i])
@@ -319,26 +329,37 @@ def test_atan2_extreme_finite_pairs():
     assert max_ulp(atan2_array(y, x), ref) <= 1.0
 
 
+@pytest.mark.parametrize("variant", ATAN2_VARIANTS)
 @pytest.mark.parametrize("lo,hi", [(1e-300, 1e300), (1e-5, 1e5), (1e-320, 1e-300),
                                    (1e290, F64_MAX)])
-def test_atan2_within_one_ulp_over_magnitudes_and_quadrants(lo, hi):
+def test_atan2_within_its_ulp_bound_over_magnitudes_and_quadrants(lo, hi, variant):
+    loop, bound, domain = ATAN2_VARIANTS[variant]
+    if domain is not None:  # the part of the range inside the variant's domain
+        lo, hi = max(lo, 10.0 ** domain[0]), min(hi, 10.0 ** domain[1])
+        if lo >= hi:
+            return
     rng = np.random.default_rng(int(np.log10(lo) + 400))
     y = log_uniform(rng, lo, hi, 100_000)
     x = log_uniform(rng, lo, hi, 100_000)
     ref = np.arctan2(y.astype(np.longdouble), x.astype(np.longdouble))
-    assert max_ulp(atan2_array(y, x), ref) <= 1.0
+    err = max_ulp(atan2_array(y, x, loop), ref)
+    assert err <= bound
+    if variant == "lite" and (lo, hi) == (1e-5, 1e5):  # not the 1-ulp one renamed
+        assert err > 1.0
     assert {(1, 1), (1, -1), (-1, 1), (-1, -1)} == set(zip(np.sign(y), np.sign(x)))
 
 
+@pytest.mark.parametrize("variant", ATAN2_VARIANTS)
 @pytest.mark.parametrize("ratio", [0.25, 0.71875, 1.375, 4.0, 2.0**-30, 2.0**30, 1e200])
-def test_atan2_near_interval_breaks_and_far_apart(ratio):
+def test_atan2_near_interval_breaks_and_far_apart(ratio, variant):
+    loop, bound, _ = ATAN2_VARIANTS[variant]
     rng = np.random.default_rng(11)
     x = log_uniform(rng, 1e-3, 1e3, 50_000)
     y = x * ratio * (1 + rng.uniform(-1e-6, 1e-6, x.size)) * rng.choice([-1.0, 1.0], x.size)
     ok = np.isfinite(y) & (y != 0)
     y, x = y[ok], x[ok]
     ref = np.arctan2(y.astype(np.longdouble), x.astype(np.longdouble))
-    assert max_ulp(atan2_array(y, x), ref) <= 1.0
+    assert max_ulp(atan2_array(y, x, loop), ref) <= bound
 
 
 def test_atan2_fast_is_atan2_inside_its_domain():
@@ -362,6 +383,17 @@ def test_atan2_into_matches_atan2_everywhere():
     out = np.empty_like(y)
     mf.atan2_into(y, x, out)
     assert all(same(o, mf.atan2(a, b)) for o, a, b in zip(out, y, x))
+
+
+def test_atan2_lite_zeros_and_nan_inside_its_domain():
+    # signed zeros exactly as math.atan2, NaN propagated; no inf (outside its domain)
+    values = [0.0, -0.0, math.nan, 1e-250, -0.5, 1.0, -3.0, 1e300]
+    y, x = (np.array(v) for v in zip(*itertools.product(values, values)))
+    out = atan2_array(y, x, _atan2_lite_loop)
+    special = (y == 0) | (x == 0) | np.isnan(y) | np.isnan(x)
+    assert all(same(o, math.atan2(a, b)) for o, a, b, e in zip(out, y, x, special) if e)
+    ref = np.arctan2(y.astype(np.longdouble), x.astype(np.longdouble))
+    assert max_ulp(out[~special], ref[~special]) <= 3.0
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
@@ -405,5 +437,5 @@ def test_atan2f_special_cases_are_exactly_math_atan2():
 def test_functions_use_the_project_jit_settings():
     for f in (mf.sincos, mf.atan2, mf.sincosf, mf.atan2f, mf.sincos_into, mf.atan2_into):
         assert f.targetoptions["fastmath"] is False and f.targetoptions["nogil"] is True
-    for f in (mf.sincos_fast, mf.atan2_fast):
+    for f in (mf.sincos_fast, mf.atan2_fast, mf.atan2_lite):
         assert f.targetoptions["inline"] == "always"

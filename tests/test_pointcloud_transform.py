@@ -121,7 +121,8 @@ def test_batch_shapes_and_out_in_place():
 def test_any_chunking_gives_the_same_bits(sizes, about, dtype):
     n = sum(sizes)
     p = cloud(n, dtype, seed=n, offset=100.0)
-    p[n // 2, 0] = np.nan
+    if n > 1:  # one NaN point, and at least one finite point left for the centroid
+        p[n // 2, 0] = np.nan
     piv = {"point": [100.0, 101.0, 99.0]}.get(about, about)
     plan = make_plan(Q, [1.0, 2.0, 3.0], piv, centroid=lambda: centroid(p))
     whole = np.empty_like(p)

@@ -1,6 +1,7 @@
 """Every core function that scipy has, against ``scipy.spatial.transform.Rotation``."""
 
 import itertools
+import warnings
 
 import numpy as np
 import pytest
@@ -256,6 +257,26 @@ def test_to_euler_at_gimbal_lock_matches_scipy(seq, offset):
     # whatever the split, the angles give back the same rotation, up to the part of
     # size ``offset`` that the lock discards
     same_rotation(qk.from_euler(seq, got), q, 1e-12 + offset)
+
+
+# components whose sums and differences give every kind of atan2 argument pair: exact
+# zeros, subnormals (|y| + |x| far below 2**-900) and ordinary values
+_TINY_PARTS = [0.0, 0.6, -0.6, 0.8, 1e-310, -1e-310, 3e-320, -2e-200, 1e-160]
+
+
+@pytest.mark.parametrize("seq", _all_seqs((3,)))
+def test_to_euler_with_subnormal_argument_pairs(seq):
+    """Quaternions whose atan2 argument pairs may be subnormal: the Euler kernel skips
+    the exact recomputation of such pairs (its _atan2_block docstring says why such an
+    angle is never used); the angles must still be scipy's."""
+    q = np.array(list(itertools.product(_TINY_PARTS, repeat=4)))
+    n2 = np.einsum("ij,ij->i", q, q)
+    q = q[(n2 > 0) & (n2 > 1e-300)]  # valid, and normalisable by scipy without underflow
+    got = qk.to_euler(q, seq, warn=False)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        want = R.from_quat(q).as_euler(seq)
+    np.testing.assert_allclose(_wrap(got - want), 0, atol=1e-12)
 
 
 @pytest.mark.parametrize("seq", _all_seqs((3,)))

@@ -20,6 +20,10 @@ code, without branches on the data in their fast paths:
 ``sincos_into(x, s, c)``, ``atan2_into(y, x, out)``
     whole 1-D arrays: a vectorisable pass with the fast variant, then a pass that
     recomputes the rare elements outside its domain.
+``atan2_lite(y, x)``
+    within 3 ulp (2.4 measured) on ``atan2_fast``'s domain: without its double-word
+    corrections, a third faster; for results that are combined further anyway (Euler
+    angles, whose kernel shows why its arguments need no fallback).
 
 Accuracy is pinned by ``tests/test_mathfn.py`` against ``numpy.longdouble``.
 """
@@ -44,6 +48,7 @@ __all__ = [
     "atan2_fast",
     "sincos_into",
     "atan2_into",
+    "atan2_lite",
     "SINCOS_MAX",
 ]
 
@@ -313,12 +318,14 @@ def _atan2_frac(a, b, p, q):
 
 @inline
 def _atan_tail(u):
-    """``atan(u) - u`` for ``|u| <= 1/4`` (Estrin's scheme: short dependency chains)."""
+    """``atan(u) - u`` for ``|u| <= 1/4`` (Estrin's scheme: short dependency chains;
+    fused multiply-adds, half the floating-point operations)."""
     z = u * u
     z2 = z * z
     z4 = z2 * z2
-    pa = (((_A0 + z * _A1) + z2 * (_A2 + z * _A3))
-          + z4 * ((_A4 + z * _A5) + z2 * (_A6 + z * _A7))) + (z4 * z4) * _A8
+    lo4 = _fma(z2, _fma(z, _A3, _A2), _fma(z, _A1, _A0))
+    hi4 = _fma(z2, _fma(z, _A7, _A6), _fma(z, _A5, _A4))
+    pa = _fma(z4 * z4, _A8, _fma(z4, hi4, lo4))
     return (u * z) * pa
 
 
@@ -336,6 +343,19 @@ def _atan2_finish(hi, lo, u, tail, x, y):
 
 
 @inline
+def _atan2_pq(a, b):
+    """The interval of ``a/b`` (breaks at 1/4, 23/32, 11/8, 4) as flags, and its
+    ``(p, q)``, by selects."""
+    r1 = a > 0.25 * b
+    r2 = a > 0.71875 * b
+    r3 = a > 1.375 * b
+    r4 = a > 4.0 * b
+    p = 0.0 if r4 else (1.0 if r2 else (2.0 if r1 else 1.0))
+    q = 1.0 if r4 else (2.0 if r3 else (1.0 if r1 else 0.0))
+    return r1, r2, r3, r4, p, q
+
+
+@inline
 def atan2_fast(y, x):
     """``atan2(y, x)`` within 1 ulp for finite ``(y, x)`` with ``|y| + |x|`` zero or in
     ``[2**-900, 2**1000]`` (signed zeros as ``math.atan2``); NaN for NaN. No fallback and
@@ -345,12 +365,7 @@ def atan2_fast(y, x):
     """
     a = abs(y)
     b = abs(x)
-    r1 = a > 0.25 * b
-    r2 = a > 0.71875 * b
-    r3 = a > 1.375 * b
-    r4 = a > 4.0 * b
-    p = 0.0 if r4 else (1.0 if r2 else (2.0 if r1 else 1.0))
-    q = 1.0 if r4 else (2.0 if r3 else (1.0 if r1 else 0.0))
+    r1, r2, r3, r4, p, q = _atan2_pq(a, b)
     hi = _AT1_HI if r1 else 0.0
     lo = _AT1_LO if r1 else 0.0
     hi = _AT2_HI if r2 else hi
@@ -361,6 +376,25 @@ def atan2_fast(y, x):
     lo = _AT4_LO if r4 else lo
     u, ulo = _atan2_frac(a, b, p, q)
     return _atan2_finish(hi, lo, u, _atan_tail(u) + ulo, x, y)
+
+
+@inline
+def atan2_lite(y, x):
+    """``atan2(y, x)`` within 3 ulp on :func:`atan2_fast`'s domain (signed zeros as
+    ``math.atan2``, NaN for NaN): the same reduction and polynomial, with one rounding
+    of the quotient and of each sum left uncorrected."""
+    a = abs(y)
+    b = abs(x)
+    r1, r2, r3, r4, p, q = _atan2_pq(a, b)
+    hi = _AT1_HI if r1 else 0.0
+    hi = _AT2_HI if r2 else hi
+    hi = _AT3_HI if r3 else hi
+    hi = _AT4_HI if r4 else hi
+    den = p * b + q * a
+    u = (p * a - q * b) / (den if den > 0.0 else 1.0)  # y and x both zero: u = 0
+    r = hi + (u + _atan_tail(u))
+    sg = math.copysign(1.0, x)
+    return math.copysign((0.5 - 0.5 * sg) * _PI_HI + sg * r, y)
 
 
 @scalar
@@ -410,10 +444,23 @@ def atan2_into(y, x, out):
     The first pass uses :func:`atan2_fast` and vectorises for contiguous arrays; the
     second recomputes the elements outside its domain with :func:`atan2`.
     """
-    n = out.shape[0]
-    for i in range(n):
+    outside = 0
+    for i in range(out.shape[0]):
         out[i] = atan2_fast(y[i], x[i])
-    for i in range(n):
-        m = abs(y[i]) + abs(x[i])
-        if not (m <= _ATAN_HUGE and (m >= _ATAN_SMALL or m == 0.0)):
+        outside += 1 - int(_in_fast_domain(abs(y[i]) + abs(x[i])))
+    if outside:
+        _atan2_fix(y, x, out)
+
+
+@inline
+def _atan2_fix(y, x, out):
+    """Second pass of :func:`atan2_into`, run only when its first (vectorised) pass
+    counted elements outside ``atan2_fast``'s domain: :func:`atan2` for those."""
+    for i in range(out.shape[0]):
+        if not _in_fast_domain(abs(y[i]) + abs(x[i])):
             out[i] = atan2(y[i], x[i])
+
+
+@inline
+def _in_fast_domain(m):
+    return (m <= _ATAN_HUGE) & ((m >= _ATAN_SMALL) | (m == 0.0))

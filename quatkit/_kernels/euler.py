@@ -10,9 +10,9 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, scalar
-from ._mathfn import atan2_into, sincos_into
-from ._scalar import qmul, valid_rotation
+from ._jit import batch, inline
+from ._mathfn import atan2_lite, sincos_into
+from ._scalar import qmul
 
 # Elements per block: the transcendental functions run as one vectorised pass over a
 # block's contiguous scratch arrays (sincos_into / atan2_into), then the block is
@@ -61,20 +61,33 @@ def from_euler(angles, axes, intrinsic, scale, out):
     return bad
 
 
-@scalar
+@inline
 def _pick(axis, x, y, z):
     """Component ``axis`` of ``(x, y, z)`` by selects (a tuple indexed at run time
     would go through memory)."""
     return x if axis == 0 else (y if axis == 1 else z)
 
 
-@scalar
+@inline
 def _wrap(a):
-    if a >= math.pi:
-        return a - 2.0 * math.pi
-    if a < -math.pi:
-        return a + 2.0 * math.pi
-    return a
+    """``a`` in [-π, π) for ``a`` in [-3π, 3π), by selects (vectorisable)."""
+    a = a - 2.0 * math.pi if a >= math.pi else a
+    return a + 2.0 * math.pi if a < -math.pi else a
+
+
+@inline
+def _atan2_block(y, x, out):
+    """``out[i] = atan2(y[i], x[i])`` within 3 ulp by :func:`atan2_lite`, with no second
+    pass for arguments outside its domain (|y| + |x| below 2**-900 or above 2**1000) as
+    ``atan2_into`` has (it would cost 15% here). For :func:`to_euler` such a pass would
+    never change a used angle: a valid quaternion has ‖q‖² > 0, so ‖q‖ >
+    2**-538, and ‖q‖² < inf, so no argument exceeds 2**514. An argument pair below
+    2**-900 is then one of (b, a), (d, c) with the other pair above 2**-540: the middle
+    angle is within 2**-359 of 0 or π, the element is at gimbal lock, and the angle of
+    the tiny pair is not used (tests/test_scipy_parity.py checks such quaternions).
+    Invalid quaternions raise before their angles are seen."""
+    for i in range(out.shape[0]):
+        out[i] = atan2_lite(y[i], x[i])
 
 
 @batch
@@ -84,6 +97,11 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
     ``gimbal[i]`` is 1 when the middle angle is within 1e-7 of 0 (symmetric sequences) or
     of the lock angle, 2 at the other singular end, 0 otherwise; at a lock the third angle
     is set to zero, as scipy does. Returns ``(invalid quaternions, locked elements)``.
+
+    Per block: one branch-free pass makes the three atan2 arguments of each element
+    (stored by plane, so the stores are contiguous), one vectorised atan2 pass over all
+    of them (:func:`_atan2_block`), and one branch-free pass assembles the angles,
+    scipy's ``_get_angles`` case by case.
     """
     i, j, k = i0, j0, k0
     symmetric = i == k
@@ -91,6 +109,7 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
         k = 3 - i - j
     sign = float((i - j) * (j - k) * (k - i) // 2)
     lamb = 0.0 if symmetric else 0.5 * math.pi
+    lock2 = -2.0 if extrinsic else 2.0  # factor of half_diff at the far lock
     eps = 1e-7
     total = out.shape[0]
     bad = 0
@@ -105,76 +124,52 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
         for r in range(m):
             nq = lo + r
             x, y, z, w = float(q[nq, 0]), float(q[nq, 1]), float(q[nq, 2]), float(q[nq, 3])
-            if not valid_rotation((x, y, z, w)):
-                nb += 1
+            n2 = x * x + y * y + z * z + w * w
+            nb += 1 - int((n2 > 0.0) & (n2 < math.inf))  # valid_rotation, without a branch
             # every angle below is an atan2 of two quantities linear in q, so scaling q
             # changes nothing: no normalisation needed
             vi = _pick(i, x, y, z)
             vj = _pick(j, x, y, z)
             vk = _pick(k, x, y, z) * sign
-            if symmetric:
-                a = w
-                b = vi
-                c = vj
-                d = vk
-            else:
-                a = w - vj
-                b = vi + vk
-                c = vj + w
-                d = vk - vi
-            ys[3 * r] = b
-            xs[3 * r] = a
-            ys[3 * r + 1] = d
-            xs[3 * r + 1] = c
+            a = w if symmetric else w - vj
+            b = vi if symmetric else vi + vk
+            c = vj if symmetric else vj + w
+            d = vk if symmetric else vk - vi
+            ys[r] = b
+            xs[r] = a
+            ys[m + r] = d
+            xs[m + r] = c
             # a..d are at most 2‖q‖: the squares overflow only where ‖q‖² does, which
-            # valid_rotation refuses
-            ys[3 * r + 2] = math.sqrt(c * c + d * d)
-            xs[3 * r + 2] = math.sqrt(a * a + b * b)
-        atan2_into(ys, xs, ts)
+            # counts as invalid above
+            ys[2 * m + r] = math.sqrt(c * c + d * d)
+            xs[2 * m + r] = math.sqrt(a * a + b * b)
+        _atan2_block(ys, xs, ts)
         nl = 0
         for r in range(m):
             n = lo + r
-            half_sum = ts[3 * r]
-            half_diff = ts[3 * r + 1]
-            mid = 2.0 * ts[3 * r + 2]
-            if abs(mid) <= eps:
-                g = 1
-            elif abs(mid - math.pi) <= eps:
-                g = 2
-            else:
-                g = 0
-            if g != 0:
-                nl += 1
-            # scipy's _get_angles, branch for branch
-            if g == 1:
-                r0 = 2.0 * half_sum
-            else:
-                r0 = 2.0 * half_diff * (-1.0 if extrinsic else 1.0)
-            r2 = 0.0
+            half_sum = ts[r]
+            half_diff = ts[m + r]
+            mid = 2.0 * ts[2 * m + r]
+            g1 = abs(mid) <= eps
+            g2 = abs(mid - math.pi) <= eps
+            g = 1 if g1 else (2 if g2 else 0)
+            g0 = g == 0
+            nl += 0 if g0 else 1
+            r0 = 2.0 * half_sum if g1 else lock2 * half_diff
             if extrinsic:
-                if g == 0:
-                    r0 = half_sum - half_diff
-                a3 = half_sum + half_diff if g == 0 else r2
-                if not symmetric:
-                    a3 = a3 * sign
-                r2 = a3
+                r0 = half_sum - half_diff if g0 else r0
+                a3 = half_sum + half_diff if g0 else 0.0
+                r2 = a3 if symmetric else a3 * sign
             else:
-                if g == 0:
-                    r2 = half_sum - half_diff
-                a3 = half_sum + half_diff if g == 0 else r0
-                if not symmetric:
-                    a3 = a3 * sign
-                r0 = a3
-            if not symmetric:
-                mid = mid - lamb
+                r2 = half_sum - half_diff if g0 else 0.0
+                a3 = half_sum + half_diff if g0 else r0
+                r0 = a3 if symmetric else a3 * sign
+            mid = mid if symmetric else mid - lamb
             # wrap every angle to [-π, π) like scipy's (a + π) % 2π − π; the sums above lie
             # in [-2π, 2π], so one conditional step suffices (fmod is far slower)
-            r0 = _wrap(r0)
-            mid = _wrap(mid)
-            r2 = _wrap(r2)
-            out[n, 0] = scale * r0
-            out[n, 1] = scale * mid
-            out[n, 2] = scale * r2
+            out[n, 0] = scale * _wrap(r0)
+            out[n, 1] = scale * _wrap(mid)
+            out[n, 2] = scale * _wrap(r2)
             gimbal[n] = g
         bad += nb
         locked += nl
