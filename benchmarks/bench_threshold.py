@@ -1,10 +1,14 @@
-"""Where the multi-threaded variant of a kernel starts to pay: serial vs parallel.
+"""Where the multi-threaded variant of a kernel starts to pay: serial vs parallel; and
+where non-temporal stores start to pay: plain vs streamed.
 
 Run as a script (``python benchmarks/bench_threshold.py``) on a quiet machine; it prints,
 for the cheapest memory-bound kernels, the median time of both variants per batch size
 and the smallest size from which the parallel one is faster. That size is
-``quatkit._kernels._jit.PARALLEL_THRESHOLD``. Under pytest it runs the same comparison
-at two sizes through pytest-benchmark.
+``quatkit._kernels._jit.PARALLEL_THRESHOLD``. With ``--stream`` it prints, per output
+size, plain against non-temporal stores (into a reused output and into a fresh one) for
+the kernels that can stream; ``quatkit._kernels._jit.STREAM_BYTES`` is set from it.
+Under pytest it runs the serial/parallel comparison at two sizes through
+pytest-benchmark.
 """
 
 from __future__ import annotations
@@ -64,5 +68,46 @@ def test_threshold_multiply(benchmark, n, variant):
     benchmark(getattr(kern, variant), *args)
 
 
+def _stream_cases(n, stream):
+    q = qk.random(n, rng=0)
+    v = np.ones((n, 3))
+    m = qk.to_matrix(q[0])
+    z = rotation.NO_SHIFT
+    return {
+        "rotate one": (rotation.rotate_one, lambda o: (m, z, z, False, v, o, stream), v.shape),
+        "to_matrix": (rotation.to_matrix, lambda o: (q, o, stream), (n, 3, 3)),
+    }
+
+
+def stream_table() -> None:
+    title = " plain/stream, reused | fresh (us)"
+    names = list(_stream_cases(2, None))
+    print(f"{'rows':>8} {'out MiB':>8}  " + "  ".join(f"{k + title:>52}" for k in names))
+    for n in [1 << k for k in range(12, 23)]:
+        row = []
+        mib = 0.0
+        for name in _stream_cases(2, None):
+            cells = []
+            for fresh in (False, True):
+                for stream in (None, True):
+                    kern, make, shape = _stream_cases(n, stream)[name]
+                    fn = kern.pick(n)
+                    if fresh:
+                        def call(fn=fn, make=make, shape=shape):
+                            return fn(*make(np.empty(shape)))
+
+                        cells.append(_median(call, ()) * 1e6)
+                    else:
+                        cells.append(_median(fn, make(np.empty(shape))) * 1e6)
+            mib = max(mib, 8 * float(np.prod(shape)) / 2**20)
+            row.append(f"{cells[0]:9.0f} /{cells[1]:9.0f} | {cells[2]:9.0f} /{cells[3]:9.0f}")
+        print(f"{n:>8} {mib:8.1f}  " + "  ".join(f"{r:>52}" for r in row))
+
+
 if __name__ == "__main__":
-    print("parallel faster from:", crossover())
+    import sys
+
+    if "--stream" in sys.argv[1:]:
+        stream_table()
+    else:
+        print("parallel faster from:", crossover())

@@ -104,26 +104,30 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
         return o
     target = fo if fo is not None else np.empty((n, 3), dt)
     one = qa.ndim == 1 and n >= _ONE_MIN
-    _rotate(qa if one else flat(qa, bshape, dt), flat(va, bshape, dt), target, n, one, inverse)
+    q2 = qa if one else flat(qa, bshape, dt)
+    _rotate(q2, flat(va, bshape, dt), target, n, one, inverse, qa, va)
     return finish_out(o, fo, target)
 
 
-def _rotate(q, v, out, n: int, one: bool, inverse: bool) -> None:
+def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> None:
     """Rotate the (n, 3) ``v`` into ``out``: by the single quaternion ``q`` (any shape
-    holding 4 values) through its matrix when ``one``, else pairwise (``q`` (n or 1, 4))."""
-    nt = stream_flag(out.nbytes) if n >= PARALLEL_THRESHOLD else None
+    holding 4 values) through its matrix when ``one``, else pairwise (``q`` (n or 1, 4)).
+    Errors name indices in ``qr`` / ``vr`` (the caller's arrays) when given."""
+    qr = q if qr is None else qr
+    vr = v if vr is None else vr
     if one:
         m = _one_matrix(q, out.dtype)
         if inverse:
             m = m.T
+        nt = stream_flag(out.nbytes) if n >= PARALLEL_THRESHOLD else None
         if pick(_k.rotate_one, n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v, out, nt):
-            raise_nonfinite(v, "v")
+            raise_nonfinite(vr, "v")
         return
-    badq, badv = pick(_k.rotate_paired, n)(q, v, out, -1.0 if inverse else 1.0, nt)
+    badq, badv = pick(_k.rotate_paired, n)(q, v, out, -1.0 if inverse else 1.0)
     if badq:
-        raise_bad_quat(q, "q")
+        raise_bad_quat(qr, "q")
     if badv:
-        raise_nonfinite(v, "v")
+        raise_nonfinite(vr, "v")
 
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:

@@ -308,3 +308,16 @@ def test_python_O_keeps_validation(tmp_path):
         [sys.executable, "-O", "-c", code], capture_output=True, text=True, timeout=300
     )
     assert r.stdout.startswith("OK `q` contains 1 zero-norm"), r.stdout + r.stderr
+
+
+def test_rotate_errors_name_the_index_in_the_callers_batch_shape():
+    q = qk.random((2, 3), rng=1)
+    q[1, 2] = 0.0
+    with pytest.raises(ValueError, match=r"zero-norm quaternion\(s\) \(first at index \(1, 2\)\)"):
+        qk.rotate(q, np.ones((2, 3, 3)))
+    v = np.ones((2, 3, 3))
+    v[1, 1, 0] = np.nan
+    with pytest.raises(ValueError, match=r"NaN or infinite values \(first at index \(1, 1\)\)"):
+        qk.rotate(qk.random((2, 3), rng=1), v)
+    with pytest.raises(ValueError, match=r"NaN or infinite values \(first at index \(1, 1\)\)"):
+        qk.rotate(qk.random(None, rng=1), v)  # one quaternion: the matrix path

@@ -436,12 +436,29 @@ def test_las_header_claiming_more_points_is_refused(tmp_path):
         rotate_file(tmp_path / "in.las", tmp_path / "o.las", Q)
 
 
-def test_laz_without_backend_says_what_to_install(tmp_path):
+def test_laz_without_backend_says_what_to_install(tmp_path, monkeypatch):
     laspy = pytest.importorskip("laspy", reason="laspy is the optional LAS extra")
     _las(tmp_path, n=5)
-    if laspy.LazBackend.detect_available():
+    monkeypatch.setattr(laspy.LazBackend, "detect_available", staticmethod(lambda: ()))
+    with pytest.raises(ModuleNotFoundError, match=r"pip install 'laspy\[lazrs\]'"):
         rotate_file(tmp_path / "in.las", tmp_path / "o.laz", Q)
-        assert laspy.read(tmp_path / "o.laz").header.point_count == 5
-    else:
-        with pytest.raises(ModuleNotFoundError, match=r"pip install 'laspy\[lazrs\]'"):
-            rotate_file(tmp_path / "in.las", tmp_path / "o.laz", Q)
+    assert not (tmp_path / "o.laz").exists()
+
+
+def test_laz_round_trip_keeps_every_field(tmp_path):
+    laspy, src = _las(tmp_path)
+    if not laspy.LazBackend.detect_available():
+        pytest.fail("the las extra installs a LAZ backend (lazrs); none is available")
+    src.write(tmp_path / "in.laz")  # compressed input
+    before = sha(tmp_path / "in.laz")
+    q = qk.from_euler("zyx", [30.0, -10.0, 5.0], degrees=True)
+    s = rotate_file(tmp_path / "in.laz", tmp_path / "out.laz", q, translate=[1, 2, 3],
+                    chunk_size=100)  # fmt: skip
+    out = laspy.read(tmp_path / "out.laz")
+    assert out.header.are_points_compressed and s.points == 300
+    ref = transform_points(np.column_stack([src.x, src.y, src.z]), q, translate=[1, 2, 3])
+    got = np.column_stack([out.x, out.y, out.z])
+    np.testing.assert_allclose(got, ref, atol=0.5 * out.header.scales.max() + 1e-9, rtol=0)
+    for name in ("intensity", "classification", "red", "gps_time", "quality"):
+        np.testing.assert_array_equal(np.asarray(out[name]), np.asarray(src[name]))
+    assert sha(tmp_path / "in.laz") == before

@@ -45,10 +45,11 @@ CACHE: bool = _env_flag("QUATKIT_CACHE", True)
 # the thread start-up on a busier machine.
 PARALLEL_THRESHOLD: int = int(os.environ.get("QUATKIT_PARALLEL_THRESHOLD", 1 << 12))
 
-# Outputs from this size bypass the cache (8 MiB, the size of L3 here): a smaller result
-# is likely still in the cache when the caller reads it. benchmarks/bench_threshold.py
-# --stream measures both kinds of store on both sides of it.
-STREAM_BYTES: int = int(os.environ.get("QUATKIT_STREAM_BYTES", 1 << 23))
+# Outputs from this size bypass the cache. `python benchmarks/bench_threshold.py --stream`
+# on the quiet 2-core machine (8 MiB L3): at 9 MiB streamed stores were as fast or 3%
+# slower (rotate one 202 vs 207 us, to_matrix 658 vs 676 us), at 18 MiB faster
+# (to_matrix 1665 vs 1342 us), at 36 MiB 1.3-1.5x faster.
+STREAM_BYTES: int = int(os.environ.get("QUATKIT_STREAM_BYTES", 1 << 24))
 
 # Never fastmath: it would drop NaN/inf semantics that the public layer relies on.
 _COMMON = dict(nogil=True, fastmath=False, error_model="numpy")

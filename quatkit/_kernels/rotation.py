@@ -14,40 +14,36 @@ from ._store import BLOCK, fence, put
 
 
 @batch
-def rotate_paired(q, v, out, sign, stream):
+def rotate_paired(q, v, out, sign):
     """``out[i] = rotate(q[i], v[i])``; ``sign = -1`` rotates by the inverse (``w → −w``
-    is the conjugate up to an overall sign, which does not change the rotation)."""
+    is the conjugate up to an overall sign, which does not change the rotation).
+
+    Plain stores only: non-temporal ones measured no faster here at any size and twice
+    as slow into fresh outputs of 1-36 MiB (``bench_threshold.py --stream``)."""
     sq, sv = _step(q), _step(v)
-    total = out.shape[0]
     badq = 0
     badv = 0
-    for blk in prange((total + BLOCK - 1) // BLOCK):
-        nq = 0
-        nv = 0
-        for n in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
-            i, j = n * sq, n * sv
-            p = (q[i, 0], q[i, 1], q[i, 2], sign * q[i, 3])
-            u = (v[j, 0], v[j, 1], v[j, 2])
-            if not valid_rotation(p):
-                nq += 1
-            if not finite3(u):
-                nv += 1
-            r = qrotate(p, u)
-            put(out, (n, 0), r[0], stream)
-            put(out, (n, 1), r[1], stream)
-            put(out, (n, 2), r[2], stream)
-        fence(stream)
-        badq += nq
-        badv += nv
+    for n in prange(out.shape[0]):
+        i, j = n * sq, n * sv
+        p = (q[i, 0], q[i, 1], q[i, 2], sign * q[i, 3])
+        u = (v[j, 0], v[j, 1], v[j, 2])
+        if not valid_rotation(p):
+            badq += 1
+        if not finite3(u):
+            badv += 1
+        r = qrotate(p, u)
+        out[n, 0] = r[0]
+        out[n, 1] = r[1]
+        out[n, 2] = r[2]
     return badq, badv
 
 
 @serial
 def rotate_paired_small(q, v, out, sign):
-    """:func:`rotate_paired` serial with plain stores, for small batches; returns the
-    total count of bad quaternions and vectors. One argument fewer to convert at the
-    Python boundary and an int instead of a tuple back (~0.25 us of a one-element call)."""
-    badq, badv = _rotate_paired_serial(q, v, out, sign, None)
+    """:func:`rotate_paired` serial for small batches, returning the total count of bad
+    quaternions and vectors: an int instead of a tuple back (~0.1 us of a one-element
+    call)."""
+    badq, badv = _rotate_paired_serial(q, v, out, sign)
     return badq + badv
 
 
