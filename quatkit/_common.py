@@ -97,11 +97,6 @@ def fast_pair(a, b, ka: int, kb: int, kout: int):
     return a, b.reshape(1, kb), o, o, n
 
 
-def pick(kernel, n: int):
-    """``kernel.pick(n)`` without the method call."""
-    return kernel.serial if n < PARALLEL_THRESHOLD else kernel.parallel
-
-
 def run_binary(
     kernel,
     a,

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._common import fast_pair, pick, run_binary, run_unary
+from ._common import fast_pair, run_binary, run_unary
 from ._kernels import rotation as _k
 from ._kernels._jit import PARALLEL_THRESHOLD
 from ._kernels._store import stream_flag
@@ -120,10 +120,10 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         if inverse:
             m = m.T
         nt = stream_flag(out.nbytes) if n >= PARALLEL_THRESHOLD else None
-        if pick(_k.rotate_one, n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v, out, nt):
+        if _k.rotate_one.pick(n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v, out, nt):
             raise_nonfinite(vr, "v")
         return
-    badq, badv = pick(_k.rotate_paired, n)(q, v, out, -1.0 if inverse else 1.0)
+    badq, badv = _k.rotate_paired.pick(n)(q, v, out, -1.0 if inverse else 1.0)
     if badq:
         raise_bad_quat(qr, "q")
     if badv:

@@ -47,8 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# OpenBLAS keeps its idle threads spinning for a while after each call (scipy's apply and
-# as_matrix use it): on a 2-core machine the next 2-thread kernel then ran at half speed
+# OpenBLAS keeps its idle threads spinning for a while after each call (scipy's
+# Rotation.apply makes one): on a 2-core machine the next 2-thread kernel then ran at half speed
 # (a 10**7-point rotation after Rotation.apply: 59.5 ms instead of 32.2 ms). With a short
 # timeout the threads sleep at once; scipy's own times do not change (61.2 vs 59.3 ms).
 BLAS_SPIN = ("OPENBLAS_THREAD_TIMEOUT", "4")
