@@ -48,11 +48,28 @@ def _rounds(fn) -> tuple[int, int]:
     return max(5, min(200, int(1.0 / (dt * iterations)))), iterations
 
 
+def _estimate(op, impl, n, dtype) -> tuple[float, int]:
+    """(estimated seconds of one call at ``n``, the size it was measured at): the second
+    of two calls at n // 100 (the first may compile), scaled up linearly."""
+    k = max(1, n // 100)
+    small = op.make(k, dtype)
+    args = impl.prepare(*small) if impl.prepare else small
+    impl.run(*args)
+    t0 = time.perf_counter()
+    impl.run(*args)
+    return (time.perf_counter() - t0) * n / k, k
+
+
 def _bench(benchmark, name, lib, n, dtype, include_prepare=False):
     op = OPS[name]
     impl = op.impls[lib]
     if impl.float64_only and dtype != np.float64:
         pytest.skip(f"{lib}: float64 only")
+    if n >= 10_000:  # a call that would be far too slow is not made at full size at all
+        est, k = _estimate(op, impl, n, dtype)
+        if est > 2 * MAX_CALL:
+            pytest.skip(f"{lib} {name}: one call estimated at {est:.0f} s from N = {k} "
+                        f"(over {MAX_CALL} s), not timed")  # fmt: skip
     inputs, reference = _reference(op, n, dtype)
     args = impl.prepare(*inputs) if impl.prepare else inputs
     t0 = time.perf_counter()

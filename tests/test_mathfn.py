@@ -385,6 +385,21 @@ def test_atan2_into_matches_atan2_everywhere():
     assert all(same(o, mf.atan2(a, b)) for o, a, b in zip(out, y, x))
 
 
+@numba.njit
+def _atan2_lite_nonneg_loop(y, x, out):
+    for i in range(x.shape[0]):
+        out[i] = mf.atan2_lite_nonneg(y[i], x[i])
+
+
+def test_atan2_lite_nonneg_is_atan2_lite_for_nonnegative_arguments():
+    rng = np.random.default_rng(13)
+    y = np.concatenate([np.abs(log_uniform(rng, 1e-250, 1e250, 50_000)), [0.0, 0.0, 1.0]])
+    x = np.concatenate([np.abs(log_uniform(rng, 1e-250, 1e250, 50_000)), [0.0, 1.0, 0.0]])
+    a = atan2_array(y, x, _atan2_lite_nonneg_loop)
+    b = atan2_array(y, x, _atan2_lite_loop)
+    assert np.array_equal(a, b) and not np.signbit(a).any()
+
+
 def test_atan2_lite_zeros_and_nan_inside_its_domain():
     # signed zeros exactly as math.atan2, NaN propagated; no inf (outside its domain)
     values = [0.0, -0.0, math.nan, 1e-250, -0.5, 1.0, -3.0, 1e300]

@@ -49,6 +49,7 @@ __all__ = [
     "sincos_into",
     "atan2_into",
     "atan2_lite",
+    "atan2_lite_nonneg",
     "SINCOS_MAX",
 ]
 
@@ -383,18 +384,21 @@ def atan2_lite(y, x):
     """``atan2(y, x)`` within 3 ulp on :func:`atan2_fast`'s domain (signed zeros as
     ``math.atan2``, NaN for NaN): the same reduction and polynomial, with one rounding
     of the quotient and of each sum left uncorrected."""
-    a = abs(y)
-    b = abs(x)
+    sg = math.copysign(1.0, x)
+    return math.copysign((0.5 - 0.5 * sg) * _PI_HI + sg * atan2_lite_nonneg(abs(y), abs(x)), y)
+
+
+@inline
+def atan2_lite_nonneg(a, b):
+    """:func:`atan2_lite` of ``a, b >= 0`` (the same bits), without the quadrant logic."""
     r1, r2, r3, r4, p, q = _atan2_pq(a, b)
     hi = _AT1_HI if r1 else 0.0
     hi = _AT2_HI if r2 else hi
     hi = _AT3_HI if r3 else hi
     hi = _AT4_HI if r4 else hi
     den = p * b + q * a
-    u = (p * a - q * b) / (den if den > 0.0 else 1.0)  # y and x both zero: u = 0
-    r = hi + (u + _atan_tail(u))
-    sg = math.copysign(1.0, x)
-    return math.copysign((0.5 - 0.5 * sg) * _PI_HI + sg * r, y)
+    u = (p * a - q * b) / (den if den > 0.0 else 1.0)  # a and b both zero: u = 0
+    return hi + (u + _atan_tail(u))
 
 
 @scalar

@@ -10,14 +10,15 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, inline
-from ._mathfn import atan2_lite, sincos_into
+from ._jit import batch, inline, scalar
+from ._mathfn import atan2_lite, atan2_lite_nonneg, sincos_into
 from ._scalar import qmul
 
 # Elements per block: the transcendental functions run as one vectorised pass over a
-# block's contiguous scratch arrays (sincos_into / atan2_into), then the block is
-# assembled; 256 keeps the scratch in L1.
-_BLOCK = 256
+# block's contiguous scratch arrays (sincos_into / _atan2_block), then the block is
+# assembled. 1024 (scratch of 72 KiB, in L2) against 256 (in L1) measured 16.1 vs
+# 16.7 ms for to_euler and 18.4 vs 18.9 ms for from_euler at 10**6: fewer allocations.
+_BLOCK = 1024
 
 
 @batch
@@ -75,9 +76,10 @@ def _wrap(a):
     return a + 2.0 * math.pi if a < -math.pi else a
 
 
-@inline
-def _atan2_block(y, x, out):
-    """``out[i] = atan2(y[i], x[i])`` within 3 ulp by :func:`atan2_lite`, with no second
+@scalar
+def _atan2_block(y, x, out, nonneg):
+    """``out[i] = atan2(y[i], x[i])`` within 3 ulp by :func:`atan2_lite` (its quadrant-free
+    form for the last ``nonneg`` values, whose arguments are >= 0), with no second
     pass for arguments outside its domain (|y| + |x| below 2**-900 or above 2**1000) as
     ``atan2_into`` has (it would cost 15% here). For :func:`to_euler` such a pass would
     never change a used angle: a valid quaternion has ‖q‖² > 0, so ‖q‖ >
@@ -86,8 +88,78 @@ def _atan2_block(y, x, out):
     angle is within 2**-359 of 0 or π, the element is at gimbal lock, and the angle of
     the tiny pair is not used (tests/test_scipy_parity.py checks such quaternions).
     Invalid quaternions raise before their angles are seen."""
-    for i in range(out.shape[0]):
+    for i in range(out.shape[0] - nonneg):
         out[i] = atan2_lite(y[i], x[i])
+    for i in range(out.shape[0] - nonneg, out.shape[0]):  # the last ``nonneg``: y, x >= 0
+        out[i] = atan2_lite_nonneg(y[i], x[i])
+
+
+@scalar
+def _euler_arguments(q, lo, m, i, j, k, sign, symmetric, ys, xs):
+    """First pass of :func:`to_euler` over rows ``lo .. lo+m``: the atan2 arguments by
+    plane (y in ``ys``, x in ``xs``: half sum, half difference, middle angle); returns
+    the count of invalid quaternions."""
+    nb = 0
+    for r in range(m):
+        nq = lo + r
+        x, y, z, w = float(q[nq, 0]), float(q[nq, 1]), float(q[nq, 2]), float(q[nq, 3])
+        n2 = x * x + y * y + z * z + w * w
+        nb += 1 - int((n2 > 0.0) & (n2 < math.inf))  # valid_rotation, without a branch
+        # every angle below is an atan2 of two quantities linear in q, so scaling q
+        # changes nothing: no normalisation needed
+        vi = _pick(i, x, y, z)
+        vj = _pick(j, x, y, z)
+        vk = _pick(k, x, y, z) * sign
+        a = w if symmetric else w - vj
+        b = vi if symmetric else vi + vk
+        c = vj if symmetric else vj + w
+        d = vk if symmetric else vk - vi
+        ys[r] = b
+        xs[r] = a
+        ys[m + r] = d
+        xs[m + r] = c
+        # a..d are at most 2‖q‖: the squares overflow only where ‖q‖² does, which
+        # counts as invalid above
+        ys[2 * m + r] = math.sqrt(c * c + d * d)
+        xs[2 * m + r] = math.sqrt(a * a + b * b)
+    return nb
+
+
+@scalar
+def _euler_assemble(ts, lo, m, symmetric, extrinsic, sign, scale, out, gimbal):
+    """Last pass of :func:`to_euler`: the angles from the atan2 values ``ts``, scipy's
+    ``_get_angles`` case by case, by selects; returns the count of locked elements."""
+    lamb = 0.0 if symmetric else 0.5 * math.pi
+    lock2 = -2.0 if extrinsic else 2.0  # factor of half_diff at the far lock
+    eps = 1e-7
+    nl = 0
+    for r in range(m):
+        n = lo + r
+        half_sum = ts[r]
+        half_diff = ts[m + r]
+        mid = 2.0 * ts[2 * m + r]
+        g1 = abs(mid) <= eps
+        g2 = abs(mid - math.pi) <= eps
+        g = 1 if g1 else (2 if g2 else 0)
+        g0 = g == 0
+        nl += 0 if g0 else 1
+        r0 = 2.0 * half_sum if g1 else lock2 * half_diff
+        if extrinsic:
+            r0 = half_sum - half_diff if g0 else r0
+            a3 = half_sum + half_diff if g0 else 0.0
+            r2 = a3 if symmetric else a3 * sign
+        else:
+            r2 = half_sum - half_diff if g0 else 0.0
+            a3 = half_sum + half_diff if g0 else r0
+            r0 = a3 if symmetric else a3 * sign
+        mid = mid if symmetric else mid - lamb
+        # wrap every angle to [-π, π) like scipy's (a + π) % 2π − π; the sums above lie
+        # in [-2π, 2π], so one conditional step suffices (fmod is far slower)
+        out[n, 0] = scale * _wrap(r0)
+        out[n, 1] = scale * _wrap(mid)
+        out[n, 2] = scale * _wrap(r2)
+        gimbal[n] = g
+    return nl
 
 
 @batch
@@ -98,19 +170,16 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
     of the lock angle, 2 at the other singular end, 0 otherwise; at a lock the third angle
     is set to zero, as scipy does. Returns ``(invalid quaternions, locked elements)``.
 
-    Per block: one branch-free pass makes the three atan2 arguments of each element
-    (stored by plane, so the stores are contiguous), one vectorised atan2 pass over all
-    of them (:func:`_atan2_block`), and one branch-free pass assembles the angles,
-    scipy's ``_get_angles`` case by case.
+    Per block of rows, three branch-free passes, each its own function:
+    :func:`_euler_arguments`, :func:`_atan2_block` over all three planes,
+    :func:`_euler_assemble` (with the atan2 pass inlined into the parallel loop's body
+    instead, the kernel took 18.4 ms at 10**6, against 16.5).
     """
     i, j, k = i0, j0, k0
     symmetric = i == k
     if symmetric:
         k = 3 - i - j
     sign = float((i - j) * (j - k) * (k - i) // 2)
-    lamb = 0.0 if symmetric else 0.5 * math.pi
-    lock2 = -2.0 if extrinsic else 2.0  # factor of half_diff at the far lock
-    eps = 1e-7
     total = out.shape[0]
     bad = 0
     locked = 0
@@ -120,57 +189,7 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
         ys = np.empty(3 * m)
         xs = np.empty(3 * m)
         ts = np.empty(3 * m)
-        nb = 0
-        for r in range(m):
-            nq = lo + r
-            x, y, z, w = float(q[nq, 0]), float(q[nq, 1]), float(q[nq, 2]), float(q[nq, 3])
-            n2 = x * x + y * y + z * z + w * w
-            nb += 1 - int((n2 > 0.0) & (n2 < math.inf))  # valid_rotation, without a branch
-            # every angle below is an atan2 of two quantities linear in q, so scaling q
-            # changes nothing: no normalisation needed
-            vi = _pick(i, x, y, z)
-            vj = _pick(j, x, y, z)
-            vk = _pick(k, x, y, z) * sign
-            a = w if symmetric else w - vj
-            b = vi if symmetric else vi + vk
-            c = vj if symmetric else vj + w
-            d = vk if symmetric else vk - vi
-            ys[r] = b
-            xs[r] = a
-            ys[m + r] = d
-            xs[m + r] = c
-            # a..d are at most 2‖q‖: the squares overflow only where ‖q‖² does, which
-            # counts as invalid above
-            ys[2 * m + r] = math.sqrt(c * c + d * d)
-            xs[2 * m + r] = math.sqrt(a * a + b * b)
-        _atan2_block(ys, xs, ts)
-        nl = 0
-        for r in range(m):
-            n = lo + r
-            half_sum = ts[r]
-            half_diff = ts[m + r]
-            mid = 2.0 * ts[2 * m + r]
-            g1 = abs(mid) <= eps
-            g2 = abs(mid - math.pi) <= eps
-            g = 1 if g1 else (2 if g2 else 0)
-            g0 = g == 0
-            nl += 0 if g0 else 1
-            r0 = 2.0 * half_sum if g1 else lock2 * half_diff
-            if extrinsic:
-                r0 = half_sum - half_diff if g0 else r0
-                a3 = half_sum + half_diff if g0 else 0.0
-                r2 = a3 if symmetric else a3 * sign
-            else:
-                r2 = half_sum - half_diff if g0 else 0.0
-                a3 = half_sum + half_diff if g0 else r0
-                r0 = a3 if symmetric else a3 * sign
-            mid = mid if symmetric else mid - lamb
-            # wrap every angle to [-π, π) like scipy's (a + π) % 2π − π; the sums above lie
-            # in [-2π, 2π], so one conditional step suffices (fmod is far slower)
-            out[n, 0] = scale * _wrap(r0)
-            out[n, 1] = scale * _wrap(mid)
-            out[n, 2] = scale * _wrap(r2)
-            gimbal[n] = g
-        bad += nb
-        locked += nl
+        bad += _euler_arguments(q, lo, m, i, j, k, sign, symmetric, ys, xs)
+        _atan2_block(ys, xs, ts, m)  # the middle angle's arguments are square roots
+        locked += _euler_assemble(ts, lo, m, symmetric, extrinsic, sign, scale, out, gimbal)
     return bad, locked
