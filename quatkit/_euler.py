@@ -139,8 +139,10 @@ def to_euler(q, seq: str, degrees: bool = False, *, warn: bool = True, return_gi
     locked = 0
     if n:
         scale = 180.0 / math.pi if degrees else 1.0
+        q2 = qa.reshape(-1, 4)
+        qk = q2.reshape(-1) if q2.flags.c_contiguous else q2  # flat: the loops vectorise
         bad, locked = _k.to_euler.pick(n)(
-            qa.reshape(-1, 4), i, j, k, not intrinsic, scale, o.reshape(-1, 3), g.reshape(-1)
+            qk, i, j, k, not intrinsic, scale, o.reshape(-1), g.reshape(-1)
         )
         if bad:
             raise_bad_quat(qa, "q")

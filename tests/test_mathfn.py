@@ -454,3 +454,47 @@ def test_functions_use_the_project_jit_settings():
         assert f.targetoptions["fastmath"] is False and f.targetoptions["nogil"] is True
     for f in (mf.sincos_fast, mf.atan2_fast, mf.atan2_lite):
         assert f.targetoptions["inline"] == "always"
+
+
+@numba.njit
+def _atan2_lite_select_form(y, x, out):
+    # the straightforward form of atan2_lite: interval by selects, (p, q) and atan(c)
+    # picked, plain products and sums
+    for i in range(x.shape[0]):
+        a = abs(y[i])
+        b = abs(x[i])
+        r1, r2, r3, r4, p, q = mf._atan2_pq(a, b)
+        hi = mf._AT1_HI if r1 else 0.0
+        hi = mf._AT2_HI if r2 else hi
+        hi = mf._AT3_HI if r3 else hi
+        hi = mf._AT4_HI if r4 else hi
+        den = p * b + q * a
+        u = (p * a - q * b) / (den if den > 0.0 else 1.0)
+        r = hi + (u + mf._atan_tail(u))
+        sg = math.copysign(1.0, x[i])
+        out[i] = math.copysign((0.5 - 0.5 * sg) * mf._PI_HI + sg * r, y[i])
+
+
+def test_atan2_lite_steps_between_interval_angles_are_exact():
+    s = 0.0
+    for step, want in zip(mf._AT_STEPS, (mf._AT1_HI, mf._AT2_HI, mf._AT3_HI, mf._AT4_HI)):
+        s += step
+        assert s == want
+
+
+def test_atan2_lite_has_the_bits_of_its_select_form():
+    rng = np.random.default_rng(29)
+    n = 40_000
+    y = log_uniform(rng, 1e-250, 1e250, n) * rng.choice([-1.0, 1.0], n)
+    x = log_uniform(rng, 1e-250, 1e250, n) * rng.choice([-1.0, 1.0], n)
+    # the interval breaks exactly and one ulp either side, zeros of both signs, NaN
+    b = np.abs(log_uniform(rng, 1e-20, 1e20, 200))
+    for c in (0.25, 0.71875, 1.375, 4.0):
+        for a in (c * b, np.nextafter(c * b, 0.0), np.nextafter(c * b, np.inf)):
+            y = np.concatenate([y, a, -a])
+            x = np.concatenate([x, b, -b])
+    y = np.concatenate([y, [0.0, -0.0, 0.0, -0.0, 1.0, -1.0, np.nan, 1.0, 3e-300]])
+    x = np.concatenate([x, [0.0, 0.0, -0.0, -0.0, 0.0, -0.0, 1.0, np.nan, -2e-300]])
+    got = atan2_array(y, x, _atan2_lite_loop)
+    want = atan2_array(y, x, _atan2_lite_select_form)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from numba.extending import overload
+
 from ._jit import scalar
 
 
@@ -13,3 +15,40 @@ def row_step(a):
     row without being copied.
     """
     return 1 if a.shape[0] > 1 else 0
+
+
+# A batch of quaternions reaches some kernels either flat (the ``(4 n,)`` view of a
+# C-contiguous ``(n, 4)`` array) or as any 2-D view. Indexed flat from 0, a loop has a
+# constant stride that LLVM can prove non-negative, and it vectorises; the 2-D form
+# serves strided and negative-stride views. The two helpers below are resolved by the
+# array's type when the kernel compiles, so one kernel body serves both.
+
+
+def quat_rows(q, lo, hi):  # pragma: no cover - replaced in compiled code
+    """Rows ``lo .. hi`` of a flat or 2-D quaternion batch, in the same form."""
+    raise NotImplementedError
+
+
+def quat_row(q, r):  # pragma: no cover - replaced in compiled code
+    """Row ``r`` of a flat or 2-D quaternion batch as four float64s."""
+    raise NotImplementedError
+
+
+@overload(quat_rows, inline="always")
+def _quat_rows(q, lo, hi):
+    if q.ndim == 1:
+        return lambda q, lo, hi: q[4 * lo : 4 * hi]
+    return lambda q, lo, hi: q[lo:hi]
+
+
+@overload(quat_row, inline="always")
+def _quat_row(q, r):
+    if q.ndim == 1:
+
+        def flat(q, r):
+            j = 4 * r
+            return float(q[j]), float(q[j + 1]), float(q[j + 2]), float(q[j + 3])
+
+        return flat
+
+    return lambda q, r: (float(q[r, 0]), float(q[r, 1]), float(q[r, 2]), float(q[r, 3]))

@@ -271,8 +271,15 @@ _AT2_HI, _AT2_LO = 0.7853981633974483, 3.061616997868383e-17  # atan(1) = π/4
 _AT3_HI, _AT3_LO = 1.1071487177940904, 9.40447137356638e-17  # atan(2)
 _AT4_HI, _AT4_LO = 1.5707963267948966, 6.123233995736766e-17  # π/2
 _ATAN_HI = np.array([0.0, _AT1_HI, _AT2_HI, _AT3_HI, _AT4_HI])
+# the steps between consecutive atan(c) are exact (Sterbenz), and so are the partial sums
+# _AT1_HI + _AT_D2 (= _AT2_HI), + _AT_D3 (= _AT3_HI), + _AT_D4 (= _AT4_HI)
+_AT_D2 = _AT2_HI - _AT1_HI
+_AT_D3 = _AT3_HI - _AT2_HI
+_AT_D4 = _AT4_HI - _AT3_HI
+_AT_STEPS = (_AT1_HI, _AT_D2, _AT_D3, _AT_D4)
 _ATAN_LO = np.array([0.0, _AT1_LO, _AT2_LO, _AT3_LO, _AT4_LO])
 _PI_HI = 3.141592653589793
+_HALF_PI_HI = 0.5 * _PI_HI
 _PI_LO = 1.2246467991473532e-16
 _ATAN_HUGE = 2.0**1000  # above, atan2 scales by _ATAN_DOWN
 _ATAN_SMALL = 2.0**-900  # below, by _ATAN_UP
@@ -385,19 +392,33 @@ def atan2_lite(y, x):
     ``math.atan2``, NaN for NaN): the same reduction and polynomial, with one rounding
     of the quotient and of each sum left uncorrected."""
     sg = math.copysign(1.0, x)
-    return math.copysign((0.5 - 0.5 * sg) * _PI_HI + sg * atan2_lite_nonneg(abs(y), abs(x)), y)
+    # (0.5 - 0.5 sg) π + sg r with exact products: two fused multiply-adds, same bits
+    return math.copysign(_fma(sg, atan2_lite_nonneg(abs(y), abs(x)), _fma(-_HALF_PI_HI, sg, _HALF_PI_HI)), y)
 
 
 @inline
 def atan2_lite_nonneg(a, b):
-    """:func:`atan2_lite` of ``a, b >= 0`` (the same bits), without the quadrant logic."""
-    r1, r2, r3, r4, p, q = _atan2_pq(a, b)
-    hi = _AT1_HI if r1 else 0.0
-    hi = _AT2_HI if r2 else hi
-    hi = _AT3_HI if r3 else hi
-    hi = _AT4_HI if r4 else hi
-    den = p * b + q * a
-    u = (p * a - q * b) / (den if den > 0.0 else 1.0)  # a and b both zero: u = 0
+    """:func:`atan2_lite` of ``a, b >= 0`` (the same bits), without the quadrant logic.
+
+    Written for the vectoriser: the interval flags as 0.0/1.0, ``(p, q)`` as their sums
+    and ``atan(c)`` as a sum of exact steps (:data:`_AT_STEPS`), not chains of selects,
+    which LLVM turns into masks and blends (``tests/test_mathfn.py`` checks the bits
+    against the select form; 10**6 triples: 18.1 against 20.7 ms)."""
+    r1 = a > 0.25 * b
+    r2 = a > 0.71875 * b
+    r3 = a > 1.375 * b
+    r4 = a > 4.0 * b
+    f1 = 1.0 if r1 else 0.0
+    f2 = 1.0 if r2 else 0.0
+    f3 = 1.0 if r3 else 0.0
+    f4 = 1.0 if r4 else 0.0
+    p = (1.0 + f1) - (f2 + f4)  # 1, 2, 1, 1, 0 by interval (the flags are nested)
+    q = (f1 + f3) - f4  # 0, 1, 1, 2, 1
+    hi = (((_AT1_HI if r1 else 0.0) + (_AT_D2 if r2 else 0.0)) + (_AT_D3 if r3 else 0.0)) + (
+        _AT_D4 if r4 else 0.0
+    )
+    den = _fma(p, b, q * a)  # products exact: one rounding, as p b + q a
+    u = _fma(p, a, -(q * b)) / (den if den > 0.0 else 1.0)  # a and b both zero: u = 0
     return hi + (u + _atan_tail(u))
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from numba import prange
 
 from ._jit import batch, inline, scalar
+from ._layout import quat_row, quat_rows
 from ._mathfn import atan2_lite, atan2_lite_nonneg, sincos_into
 from ._scalar import qmul
 
@@ -95,14 +96,14 @@ def _atan2_block(y, x, out, nonneg):
 
 
 @scalar
-def _euler_arguments(q, lo, m, i, j, k, sign, symmetric, ys, xs):
-    """First pass of :func:`to_euler` over rows ``lo .. lo+m``: the atan2 arguments by
-    plane (y in ``ys``, x in ``xs``: half sum, half difference, middle angle); returns
-    the count of invalid quaternions."""
+def _euler_arguments(q, i, j, k, sign, symmetric, y0, x0, y1, x1, y2, x2):
+    """First pass of :func:`to_euler` over the rows of ``q`` (a block, flat or 2-D, see
+    :func:`quat_row`): the atan2 arguments by plane (half sum ``y0, x0``, half difference
+    ``y1, x1``, middle angle ``y2, x2``); returns the count of invalid quaternions.
+    Every array is indexed from 0, so that the loop vectorises."""
     nb = 0
-    for r in range(m):
-        nq = lo + r
-        x, y, z, w = float(q[nq, 0]), float(q[nq, 1]), float(q[nq, 2]), float(q[nq, 3])
+    for r in range(y0.shape[0]):
+        x, y, z, w = quat_row(q, r)
         n2 = x * x + y * y + z * z + w * w
         nb += 1 - int((n2 > 0.0) & (n2 < math.inf))  # valid_rotation, without a branch
         # every angle below is an atan2 of two quantities linear in q, so scaling q
@@ -114,30 +115,30 @@ def _euler_arguments(q, lo, m, i, j, k, sign, symmetric, ys, xs):
         b = vi if symmetric else vi + vk
         c = vj if symmetric else vj + w
         d = vk if symmetric else vk - vi
-        ys[r] = b
-        xs[r] = a
-        ys[m + r] = d
-        xs[m + r] = c
+        y0[r] = b
+        x0[r] = a
+        y1[r] = d
+        x1[r] = c
         # a..d are at most 2‖q‖: the squares overflow only where ‖q‖² does, which
         # counts as invalid above
-        ys[2 * m + r] = math.sqrt(c * c + d * d)
-        xs[2 * m + r] = math.sqrt(a * a + b * b)
+        y2[r] = math.sqrt(c * c + d * d)
+        x2[r] = math.sqrt(a * a + b * b)
     return nb
 
 
 @scalar
-def _euler_assemble(ts, lo, m, symmetric, extrinsic, sign, scale, out, gimbal):
-    """Last pass of :func:`to_euler`: the angles from the atan2 values ``ts``, scipy's
-    ``_get_angles`` case by case, by selects; returns the count of locked elements."""
+def _euler_assemble(t0, t1, t2, symmetric, extrinsic, sign, scale, out, gimbal):
+    """Last pass of :func:`to_euler`: the angles (flat ``out``, three per row) from the
+    atan2 values of the three planes, scipy's ``_get_angles`` case by case, by selects;
+    returns the count of locked elements."""
     lamb = 0.0 if symmetric else 0.5 * math.pi
     lock2 = -2.0 if extrinsic else 2.0  # factor of half_diff at the far lock
     eps = 1e-7
     nl = 0
-    for r in range(m):
-        n = lo + r
-        half_sum = ts[r]
-        half_diff = ts[m + r]
-        mid = 2.0 * ts[2 * m + r]
+    for r in range(t0.shape[0]):
+        half_sum = t0[r]
+        half_diff = t1[r]
+        mid = 2.0 * t2[r]
         g1 = abs(mid) <= eps
         g2 = abs(mid - math.pi) <= eps
         g = 1 if g1 else (2 if g2 else 0)
@@ -155,16 +156,18 @@ def _euler_assemble(ts, lo, m, symmetric, extrinsic, sign, scale, out, gimbal):
         mid = mid if symmetric else mid - lamb
         # wrap every angle to [-π, π) like scipy's (a + π) % 2π − π; the sums above lie
         # in [-2π, 2π], so one conditional step suffices (fmod is far slower)
-        out[n, 0] = scale * _wrap(r0)
-        out[n, 1] = scale * _wrap(mid)
-        out[n, 2] = scale * _wrap(r2)
-        gimbal[n] = g
+        out[3 * r] = scale * _wrap(r0)
+        out[3 * r + 1] = scale * _wrap(mid)
+        out[3 * r + 2] = scale * _wrap(r2)
+        gimbal[r] = g
     return nl
 
 
 @batch
 def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
-    """Angles of ``q/‖q‖`` for the extrinsic-order axes ``(i0, j0, k0)``.
+    """Angles of ``q/‖q‖`` for the extrinsic-order axes ``(i0, j0, k0)``, into the flat
+    ``out`` (three per row). ``q`` is the flat view of a C-contiguous batch (the loops
+    vectorise) or any 2-D view.
 
     ``gimbal[i]`` is 1 when the middle angle is within 1e-7 of 0 (symmetric sequences) or
     of the lock angle, 2 at the other singular end, 0 otherwise; at a lock the third angle
@@ -173,23 +176,32 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
     Per block of rows, three branch-free passes, each its own function:
     :func:`_euler_arguments`, :func:`_atan2_block` over all three planes,
     :func:`_euler_assemble` (with the atan2 pass inlined into the parallel loop's body
-    instead, the kernel took 18.4 ms at 10**6, against 16.5).
+    instead, the kernel took 18.4 ms at 10**6, against 16.5), each indexing its slices
+    from 0 (with indices from the block's start, the first and last pass did not
+    vectorise: 16.05 against 15.7 ms).
     """
     i, j, k = i0, j0, k0
     symmetric = i == k
     if symmetric:
         k = 3 - i - j
     sign = float((i - j) * (j - k) * (k - i) // 2)
-    total = out.shape[0]
+    total = gimbal.shape[0]
     bad = 0
     locked = 0
     for blk in prange((total + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
-        m = min(_BLOCK, total - lo)
+        hi = min(total, lo + _BLOCK)
+        m = hi - lo
         ys = np.empty(3 * m)
         xs = np.empty(3 * m)
         ts = np.empty(3 * m)
-        bad += _euler_arguments(q, lo, m, i, j, k, sign, symmetric, ys, xs)
+        bad += _euler_arguments(
+            quat_rows(q, lo, hi), i, j, k, sign, symmetric,
+            ys[:m], xs[:m], ys[m : 2 * m], xs[m : 2 * m], ys[2 * m :], xs[2 * m :],
+        )  # fmt: skip
         _atan2_block(ys, xs, ts, m)  # the middle angle's arguments are square roots
-        locked += _euler_assemble(ts, lo, m, symmetric, extrinsic, sign, scale, out, gimbal)
+        locked += _euler_assemble(
+            ts[:m], ts[m : 2 * m], ts[2 * m :], symmetric, extrinsic, sign, scale,
+            out[3 * lo : 3 * hi], gimbal[lo:hi],
+        )  # fmt: skip
     return bad, locked
