@@ -109,6 +109,23 @@ def test_scipy_including_from_quat(benchmark, name, bench_n, bench_dtype):
     _bench(benchmark, name, "scipy", bench_n, bench_dtype, include_prepare=True)
 
 
+def test_to_matrix_into_reused_out(benchmark, bench_n, bench_dtype):
+    """``to_matrix(q, out=buf)`` with one buffer for every call: the conversion without
+    the first touch of a fresh result (scipy's figure is its ``as_matrix``)."""
+    import quatkit as qk
+
+    benchmark.group = f"to_matrix N={bench_n}"
+    inputs, reference = _reference(OPS["to_matrix"], bench_n, bench_dtype)
+    (q,) = inputs
+    buf = np.empty(q.shape[:-1] + (3, 3), q.dtype)
+    ok, err = gate(OPS["to_matrix"], qk.to_matrix(q, out=buf), reference, bench_dtype)
+    assert ok, f"to_matrix out= disagrees with scipy (max error {err:.3g})"
+    rounds, iterations = _rounds(lambda: qk.to_matrix(q, out=buf))
+    benchmark.pedantic(qk.to_matrix, args=(q,), kwargs={"out": buf}, rounds=rounds,
+                       iterations=iterations, warmup_rounds=1)  # fmt: skip
+    record("to_matrix", "quatkit out=", bench_n, benchmark)
+
+
 LATENCY = [(name, lib) for name in ("rotate", "multiply") for lib in OPS[name].impls]
 
 

@@ -41,6 +41,8 @@ TARGETS = {
     ("to_euler", "scipy"): 10.0,
     ("to_rotvec", "scipy"): 10.0,
 }
+# quatkit variants shown against the same peer, without a target: (op, variant): peer
+VARIANTS = {("to_matrix", "quatkit out="): "scipy"}
 # one call at N = 1, seconds
 LATENCY_TARGETS = {"rotate": 3e-6, "multiply": 3e-6}
 
@@ -83,6 +85,12 @@ def _ratio_lines(n: int) -> list[str]:
         verdict = "meets" if r >= target else f"misses by {target / r:.2f}x"
         lines.append(f"{op:<12} {peer:<22} {mine * 1e3:>8.3f}ms {other * 1e3:>8.3f}ms "
                      f"{r:>7.1f}x {target:>6.1f}x  {verdict}")
+    for (op, variant), peer in VARIANTS.items():
+        mine = MEDIANS.get((op, variant, n))
+        other = MEDIANS.get((op, peer, n))
+        if mine is not None and other is not None:
+            lines.append(f"{op:<12} {peer + ' (' + variant + ')':<22} {mine * 1e3:>8.3f}ms "
+                         f"{other * 1e3:>8.3f}ms {other / mine:>7.1f}x")
     for op, limit in LATENCY_TARGETS.items():
         mine = MEDIANS.get((op, "quatkit", 1))
         if mine is None:

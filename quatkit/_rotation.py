@@ -217,8 +217,17 @@ def to_rotvec(q, degrees: bool = False) -> np.ndarray:
     return run_unary(_k.to_rotvec, q, None, "q", 4, (3,), "a rotation", (1.0 / _deg(degrees),))
 
 
-def to_matrix(q) -> np.ndarray:
+def to_matrix(q, out=None) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of ``q/‖q‖``, as scipy's ``as_matrix``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Rotations (x, y, z, w).
+    out : ndarray, optional
+        Result buffer of shape ``(..., 3, 3)`` and ``q``'s dtype. Reusing one across calls
+        saves the cost of a fresh result's first touch, which for large batches is a
+        large part of the call: ``python benchmarks/bench_threshold.py --stream``.
 
     Examples
     --------
@@ -228,11 +237,13 @@ def to_matrix(q) -> np.ndarray:
            [ 0.,  0.,  1.]])
     """
     qa = as_quat(q, "q")
-    bshape = qa.shape[:-1]
-    o = np.empty(bshape + (3, 3), qa.dtype)
+    o, fo = prepare_out(out, qa.shape[:-1], (3, 3), qa.dtype, (qa,))
     n = qa.size // 4
-    if n and _k.to_matrix.pick(n)(qa.reshape(-1, 4), o.reshape(-1, 3, 3), stream_flag(o.nbytes)):
-        raise_bad_quat(qa, "q")
+    if n:
+        target = fo if fo is not None else np.empty((n, 3, 3), qa.dtype)
+        if _k.to_matrix.pick(n)(qa.reshape(-1, 4), target, stream_flag(target.nbytes)):
+            raise_bad_quat(qa, "q")
+        finish_out(o, fo, target)
     return o
 
 

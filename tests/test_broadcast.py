@@ -166,6 +166,44 @@ def test_rotate_out_in_place_and_strided_out():
     np.testing.assert_allclose(w, qk.rotate(one, v), atol=0)
 
 
+def test_to_matrix_out_filled_strided_and_refused():
+    q = qk.random((4, 5), rng=12) * 3.0
+    want = qk.to_matrix(q)
+    out = np.full((4, 5, 3, 3), np.nan)
+    assert qk.to_matrix(q, out=out) is out
+    np.testing.assert_array_equal(out, want)
+    big = np.zeros((4, 10, 3, 3))
+    strided = big[:, ::2]  # not flattenable to (20, 3, 3): written via a temporary
+    assert qk.to_matrix(q, out=strided) is strided
+    np.testing.assert_array_equal(strided, want)
+    assert (big[:, 1::2] == 0).all()
+    one = qk.random(None, rng=13)
+    o1 = np.empty((3, 3))
+    np.testing.assert_array_equal(qk.to_matrix(one, out=o1), qk.to_matrix(one))
+    # large enough for the threaded, streaming kernel
+    qb = qk.random(40_000, rng=14)
+    ob = np.full((40_000, 3, 3), np.nan)
+    np.testing.assert_array_equal(qk.to_matrix(qb, out=ob), qk.to_matrix(qb))
+    shape_msg = r"Expected `out` to have shape \(4, 5, 3, 3\), got \(20, 3, 3\)\."
+    with pytest.raises(ValueError, match=shape_msg):
+        qk.to_matrix(q, out=np.empty((20, 3, 3)))
+    with pytest.raises(ValueError, match=r"Expected `out` to have dtype float64, got float32\."):
+        qk.to_matrix(q, out=np.empty((4, 5, 3, 3), np.float32))
+    ro = np.empty((4, 5, 3, 3))
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match=r"Expected `out` to be writeable, got a read-only array"):
+        qk.to_matrix(q, out=ro)
+    buf = np.zeros(20 * 9 + 20 * 4)
+    qin = buf[:80].reshape(20, 4)
+    qin[:] = qk.random(20, rng=15)
+    with pytest.raises(ValueError, match=r"Expected `out` not to overlap an input"):
+        qk.to_matrix(qin, out=buf[40 : 40 + 180].reshape(20, 3, 3))
+    bad = q.copy()
+    bad[1, 2] = 0.0
+    with pytest.raises(ValueError, match=r"zero"):
+        qk.to_matrix(bad, out=np.empty((4, 5, 3, 3)))
+
+
 @pytest.mark.parametrize(
     "fn",
     UNARY

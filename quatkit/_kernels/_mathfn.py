@@ -393,7 +393,8 @@ def atan2_lite(y, x):
     of the quotient and of each sum left uncorrected."""
     sg = math.copysign(1.0, x)
     # (0.5 - 0.5 sg) π + sg r with exact products: two fused multiply-adds, same bits
-    return math.copysign(_fma(sg, atan2_lite_nonneg(abs(y), abs(x)), _fma(-_HALF_PI_HI, sg, _HALF_PI_HI)), y)
+    kpi = _fma(-_HALF_PI_HI, sg, _HALF_PI_HI)
+    return math.copysign(_fma(sg, atan2_lite_nonneg(abs(y), abs(x)), kpi), y)
 
 
 @inline
