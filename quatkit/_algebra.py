@@ -7,6 +7,7 @@ import numpy as np
 from ._common import fast_pair, report_pair, run_binary, run_unary, scalarize
 from ._kernels import algebra as _k
 from ._kernels._jit import PARALLEL_THRESHOLD
+from ._kernels._store import stream_flag
 from ._validate import (
     F32,
     F64,
@@ -102,6 +103,22 @@ def random(n=None, rng=None, dtype=np.float64) -> np.ndarray:
     return q.astype(dt, copy=False)
 
 
+def _multiply_large(a2, b2, o2, n: int) -> int:
+    """The threaded kernel for ``n`` rows: the flat, vectorised one (non-temporal stores
+    for large results) when both operands are full C-contiguous batches."""
+    if (
+        a2.shape[0] == n
+        and b2.shape[0] == n
+        and a2.flags.c_contiguous
+        and b2.flags.c_contiguous
+        and o2.flags.c_contiguous
+    ):
+        of = o2.reshape(-1)
+        af, bf = a2.reshape(-1), b2.reshape(-1)
+        return _k.multiply_pairs.parallel(af, bf, of, stream_flag(of.nbytes))
+    return _k.multiply.parallel(a2, b2, o2)
+
+
 def multiply(a, b, out=None) -> np.ndarray:
     """Hamilton product ``a ⊗ b``: the rotation "``b``, then ``a``" (scipy's ``Ra * Rb``).
 
@@ -122,11 +139,13 @@ def multiply(a, b, out=None) -> np.ndarray:
         fp = fast_pair(a, b, 4, 4, 4)
         if fp is not None:
             a2, b2, o, o2, n = fp
-            k = _k.multiply.serial if n < PARALLEL_THRESHOLD else _k.multiply.parallel
-            if n and k(a2, b2, o2):
+            if n < PARALLEL_THRESHOLD:
+                if n and _k.multiply.serial(a2, b2, o2):
+                    report_pair(a2, b2, ("a", "b"), (4, 4), None)
+            elif _multiply_large(a2, b2, o2, n):
                 report_pair(a2, b2, ("a", "b"), (4, 4), None)
             return o
-    return run_binary(_k.multiply, a, b, out, ("a", "b"), (4, 4), (4,), None)
+    return run_binary(_k.multiply, a, b, out, ("a", "b"), (4, 4), (4,), None, large=_multiply_large)
 
 
 def conjugate(q, out=None) -> np.ndarray:

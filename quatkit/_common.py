@@ -108,12 +108,14 @@ def run_binary(
     need: str | None,
     extra: tuple = (),
     report=None,
+    large=None,
 ):
     """Two inputs broadcast over their leading axes → output ``(...,) + cout``.
 
     ``cin`` gives each input's last-axis length; 0 means one number per element (no core
     axis). On bad elements ``report(x, y)`` raises (default: NaN/inf, and zero-norm
-    quaternions when ``need`` is given).
+    quaternions when ``need`` is given). ``large(x2, y2, target, n)``, when given, runs
+    instead of the threaded kernel (it may pick a faster one for the operands' layout).
     """
     if out is None and cin[0] and cin[1]:
         fp = fast_pair(a, b, cin[0], cin[1], cout[0] if cout else 0)
@@ -136,7 +138,10 @@ def run_binary(
     x2 = flat(x, bshape, dt, core=ca)
     y2 = flat(y, bshape, dt, core=cb)
     target = fo if fo is not None else np.empty((n,) + cout, dt)
-    bad = kernel.pick(n)(x2, y2, target, *extra)
+    if large is not None and n >= PARALLEL_THRESHOLD:
+        bad = large(x2, y2, target, n, *extra)
+    else:
+        bad = kernel.pick(n)(x2, y2, target, *extra)
     if bad:
         report_pair(x, y, names, cin, need, report)
     return finish_out(o, fo, target)

@@ -12,9 +12,11 @@ import quatkit as qk
 from quatkit import pointcloud
 from quatkit._kernels import _store
 from quatkit._kernels import rotation as K
+from quatkit._kernels._jit import PARALLEL_THRESHOLD
 
 # not a multiple of the store block, and above the parallel threshold
-N = 3 * _store.BLOCK + 517
+N = 4 * _store.BLOCK + 517
+assert N > PARALLEL_THRESHOLD
 
 
 @pytest.fixture
@@ -28,9 +30,9 @@ def _public(q, v):
         "rotate inverse": qk.rotate(q, v, inverse=True),
         "rotate one": qk.rotate(q[3], v),
         "to_matrix": qk.to_matrix(q),
-        "points": pointcloud.transform_points(
-            v, q[0], about=(1.0, -2.0, 0.5), translate=(3, 0, 1)
-        ),
+        "multiply": qk.multiply(q, q[::-1].copy()),
+        "multiply broadcast": qk.multiply(q[2], q),
+        "points": pointcloud.transform_points(v, q[0], about=(1.0, -2.0, 0.5), translate=(3, 0, 1)),
         "points origin": pointcloud.transform_points(v, q[0]),
         "normals": pointcloud.transform_normals(v, q[0]),
     }
@@ -55,6 +57,11 @@ def test_streamed_results_match_scipy(always_stream):
     np.testing.assert_allclose(qk.rotate(q, v), r.apply(v), rtol=0, atol=1e-12)
     np.testing.assert_allclose(qk.rotate(q[5], v), r[5].apply(v), rtol=0, atol=1e-12)
     np.testing.assert_allclose(qk.to_matrix(q), r.as_matrix(), rtol=0, atol=1e-12)
+    p = qk.random(N, rng=9)
+    want = (r * Rotation.from_quat(p)).as_quat()
+    got = qk.multiply(q, p)
+    np.testing.assert_allclose(got * np.sign(got[:, 3:]), want * np.sign(want[:, 3:]),
+                               rtol=0, atol=1e-12)  # fmt: skip
 
 
 def test_streamed_in_place_and_bad_counts(always_stream):
@@ -64,9 +71,17 @@ def test_streamed_in_place_and_bad_counts(always_stream):
     qk.rotate(q, v, out=v)  # out is v itself
     np.testing.assert_array_equal(v, want)
     v[N - 1, 2] = np.nan
-    msg = r"1 element\(s\) with NaN or infinite values \(first at index 3588\)"
+    msg = r"1 element\(s\) with NaN or infinite values \(first at index 4612\)"
     with pytest.raises(ValueError, match=msg):
         qk.rotate(q[0], v)
+    p = qk.random(N, rng=5)
+    a = q.copy()
+    want = qk.multiply(a, p)
+    assert qk.multiply(a, p, out=a) is a  # in place, through the flat kernel
+    np.testing.assert_array_equal(a, want)
+    p[N - 1, 0] = np.inf
+    with pytest.raises(ValueError, match=r"`b`.*first at index 4612"):
+        qk.multiply(a, p)
 
 
 def test_large_outputs_stream_by_default():
@@ -93,3 +108,19 @@ def test_the_hint_reaches_the_compiled_code(variant):
     assert "!nontemporal" in streamed and "!nontemporal" not in plain
     if _store._X86:
         assert "llvm.x86.sse.sfence" in streamed and "sfence" not in plain
+
+
+def test_flat_multiply_kernel_has_the_bits_of_the_row_kernel():
+    # large paired batches go through multiply_pairs, small ones and broadcasts through
+    # the 2-D kernel: one product, whatever the path
+    q = qk.random(N, rng=11)
+    p = qk.random(N, rng=12)
+    big = qk.multiply(q, p)
+    small = np.concatenate(
+        [qk.multiply(q[i : i + 1000], p[i : i + 1000]) for i in range(0, N, 1000)]
+    )
+    np.testing.assert_array_equal(big, small)
+    np.testing.assert_array_equal(
+        qk.multiply(q[:1], p),
+        np.concatenate([qk.multiply(q[0], p[i : i + 1000]) for i in range(0, N, 1000)]),
+    )

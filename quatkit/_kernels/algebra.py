@@ -7,7 +7,7 @@ import math
 
 from numba import prange
 
-from ._jit import batch
+from ._jit import batch, scalar
 from ._layout import row_step as _step
 from ._scalar import (
     finite4,
@@ -19,6 +19,7 @@ from ._scalar import (
     qpow,
     valid_rotation,
 )
+from ._store import BLOCK, fence, put
 
 # Binary kernels broadcast an operand of batch length 1 against the other: its row step is
 # 0, so one quaternion is read for every output row without being copied.
@@ -39,6 +40,41 @@ def multiply(a, b, out):
         out[n, 1] = r[1]
         out[n, 2] = r[2]
         out[n, 3] = r[3]
+    return bad
+
+
+@scalar
+def _multiply_block(af, bf, of, stream):
+    """One block of :func:`multiply_pairs`, indexed from 0 (so that LLVM vectorises)."""
+    bad = 0
+    for n in range(of.shape[0] // 4):
+        j = 4 * n
+        p = (af[j], af[j + 1], af[j + 2], af[j + 3])
+        q = (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
+        bad += 0 if (finite4(p) and finite4(q)) else 1
+        r = qmul(p, q)
+        put(of, j, r[0], stream)
+        put(of, j + 1, r[1], stream)
+        put(of, j + 2, r[2], stream)
+        put(of, j + 3, r[3], stream)
+    fence(stream)
+    return bad
+
+
+@batch
+def multiply_pairs(af, bf, of, stream):
+    """:func:`multiply` of two batches of equal length given flat (the ``(4 n,)`` views
+    of C-contiguous arrays), into a flat C-contiguous ``of``, by blocks; ``stream`` as in
+    :mod:`._store`. Against :func:`multiply` (2-D, row steps, plain stores) at 10**6 into
+    a fresh result: 3.6-3.7 against 4.5-4.9 ms; plain stores here: 4.5-4.9 ms."""
+    total = of.shape[0] // 4
+    bad = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        bad += _multiply_block(
+            af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], of[4 * lo : 4 * hi], stream
+        )
     return bad
 
 
