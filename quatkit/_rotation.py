@@ -123,7 +123,21 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         if _k.rotate_one.pick(n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v, out, nt):
             raise_nonfinite(vr, "v")
         return
-    badq, badv = _k.rotate_paired.pick(n)(q, v, out, -1.0 if inverse else 1.0)
+    sign = -1.0 if inverse else 1.0
+    if (
+        n >= PARALLEL_THRESHOLD
+        and q.shape[0] == n
+        and v.shape[0] == n
+        and q.flags.c_contiguous
+        and v.flags.c_contiguous
+        and out.flags.c_contiguous
+    ):  # full batches, flat: the vectorised kernel
+        of = out.reshape(-1)
+        if _k.rotate_pairs.parallel(q.reshape(-1), v.reshape(-1), of, sign, stream_flag(of.nbytes)):
+            raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
+            raise_nonfinite(vr, "v")
+        return
+    badq, badv = _k.rotate_paired.pick(n)(q, v, out, sign)
     if badq:
         raise_bad_quat(qr, "q")
     if badv:

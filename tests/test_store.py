@@ -124,3 +124,37 @@ def test_flat_multiply_kernel_has_the_bits_of_the_row_kernel():
         qk.multiply(q[:1], p),
         np.concatenate([qk.multiply(q[0], p[i : i + 1000]) for i in range(0, N, 1000)]),
     )
+
+
+def test_flat_rotate_kernel_has_the_bits_of_the_row_kernel():
+    q = qk.random(N, rng=13) * 1.5
+    v = np.random.default_rng(14).normal(size=(N, 3))
+    for inverse in (False, True):
+        big = qk.rotate(q, v, inverse=inverse)
+        small = np.concatenate(
+            [
+                qk.rotate(q[i : i + 1000], v[i : i + 1000], inverse=inverse)
+                for i in range(0, N, 1000)
+            ]
+        )
+        np.testing.assert_array_equal(big, small)
+    # one vector against many quaternions: the 2-D kernel with a row step of 0
+    np.testing.assert_array_equal(
+        qk.rotate(q, v[7]),
+        np.concatenate([qk.rotate(q[i : i + 1000], v[7]) for i in range(0, N, 1000)]),
+    )
+    w = v.copy()
+    assert qk.rotate(q, w, out=w) is w  # in place
+    np.testing.assert_array_equal(w, qk.rotate(q, v))
+
+
+def test_flat_rotate_kernel_names_the_bad_operand():
+    q = qk.random(N, rng=15)
+    v = np.random.default_rng(16).normal(size=(N, 3))
+    q[N - 2] = 0.0
+    with pytest.raises(ValueError, match=r"`q`.*first at index 4611"):
+        qk.rotate(q, v)
+    q[N - 2] = (0.0, 0.0, 0.0, 1.0)
+    v[N - 3, 1] = np.nan
+    with pytest.raises(ValueError, match=r"`v`.*first at index 4610"):
+        qk.rotate(q, v)

@@ -6,7 +6,7 @@ import math
 
 from numba import prange
 
-from ._jit import batch, serial
+from ._jit import batch, scalar, serial
 from ._layout import row_step as _step
 from ._mathfn import atan2, sincos
 from ._scalar import finite3, qrotate, valid_rotation
@@ -18,8 +18,9 @@ def rotate_paired(q, v, out, sign):
     """``out[i] = rotate(q[i], v[i])``; ``sign = -1`` rotates by the inverse (``w → −w``
     is the conjugate up to an overall sign, which does not change the rotation).
 
-    Plain stores only: non-temporal ones measured no faster here at any size and twice
-    as slow into fresh outputs of 1-36 MiB (``bench_threshold.py --stream``)."""
+    Any 2-D views, a batch of one broadcast; plain stores (this loop does not vectorise,
+    and its scalar non-temporal stores measured twice as slow into fresh outputs of
+    1-36 MiB). Full C-contiguous batches go through :func:`rotate_pairs`."""
     sq, sv = _step(q), _step(v)
     badq = 0
     badv = 0
@@ -36,6 +37,43 @@ def rotate_paired(q, v, out, sign):
         out[n, 1] = r[1]
         out[n, 2] = r[2]
     return badq, badv
+
+
+@scalar
+def _rotate_pairs_block(qf, vf, of, sign, stream):
+    """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises)."""
+    bad = 0
+    for n in range(of.shape[0] // 3):
+        i = 4 * n
+        j = 3 * n
+        p = (qf[i], qf[i + 1], qf[i + 2], sign * qf[i + 3])
+        u = (vf[j], vf[j + 1], vf[j + 2])
+        bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
+        r = qrotate(p, u)
+        put(of, j, r[0], stream)
+        put(of, j + 1, r[1], stream)
+        put(of, j + 2, r[2], stream)
+    fence(stream)
+    return bad
+
+
+@batch
+def rotate_pairs(qf, vf, of, sign, stream):
+    """:func:`rotate_paired` of full batches given flat (``(4 n,)`` and ``(3 n,)`` views
+    of C-contiguous arrays) into a flat C-contiguous ``of``, by blocks; returns the count
+    of bad quaternions plus bad vectors. The loop vectorises and, with ``stream``,
+    writes whole vectors non-temporally: at 10**6 into a fresh result 3.66 ms, against
+    3.95 ms with plain stores and 4.27 ms for :func:`rotate_paired`; 10**7: 49-50
+    against 53-57 and 57-60 ms."""
+    total = of.shape[0] // 3
+    bad = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        bad += _rotate_pairs_block(
+            qf[4 * lo : 4 * hi], vf[3 * lo : 3 * hi], of[3 * lo : 3 * hi], sign, stream
+        )
+    return bad
 
 
 @serial
