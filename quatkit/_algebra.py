@@ -104,8 +104,9 @@ def random(n=None, rng=None, dtype=np.float64) -> np.ndarray:
 
 
 def _multiply_large(a2, b2, o2, n: int) -> int:
-    """The threaded kernel for ``n`` rows: the flat, vectorised one (non-temporal stores
-    for large results) when both operands are full C-contiguous batches."""
+    """The threaded kernel for ``n`` rows: for full C-contiguous batches whose result is
+    streamed (:func:`stream_flag`), the flat, vectorised one with non-temporal stores;
+    otherwise the 2-D one (the flat kernel with plain stores measured no faster)."""
     if (
         a2.shape[0] == n
         and b2.shape[0] == n
@@ -115,7 +116,9 @@ def _multiply_large(a2, b2, o2, n: int) -> int:
     ):
         of = o2.reshape(-1)
         af, bf = a2.reshape(-1), b2.reshape(-1)
-        return _k.multiply_pairs.parallel(af, bf, of, stream_flag(of.nbytes))
+        nt = stream_flag(of.nbytes, of, (af, bf))
+        if nt:
+            return _k.multiply_pairs.parallel(af, bf, of, nt)
     return _k.multiply.parallel(a2, b2, o2)
 
 

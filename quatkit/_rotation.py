@@ -119,7 +119,7 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         m = _one_matrix(q, out.dtype)
         if inverse:
             m = m.T
-        nt = stream_flag(out.nbytes) if n >= PARALLEL_THRESHOLD else None
+        nt = stream_flag(out.nbytes, out, (v,)) if n >= PARALLEL_THRESHOLD else None
         if _k.rotate_one.pick(n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v, out, nt):
             raise_nonfinite(vr, "v")
         return
@@ -133,7 +133,8 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         and out.flags.c_contiguous
     ):  # full batches, flat: the vectorised kernel
         of = out.reshape(-1)
-        if _k.rotate_pairs.parallel(q.reshape(-1), v.reshape(-1), of, sign, stream_flag(of.nbytes)):
+        nt = stream_flag(of.nbytes, of, (q, v))
+        if _k.rotate_pairs.parallel(q.reshape(-1), v.reshape(-1), of, sign, nt):
             raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
             raise_nonfinite(vr, "v")
         return
@@ -255,7 +256,9 @@ def to_matrix(q, out=None) -> np.ndarray:
     n = qa.size // 4
     if n:
         target = fo if fo is not None else np.empty((n, 3, 3), qa.dtype)
-        if _k.to_matrix.pick(n)(qa.reshape(-1, 4), target, stream_flag(target.nbytes)):
+        if _k.to_matrix.pick(n)(
+            qa.reshape(-1, 4), target, stream_flag(target.nbytes, target, (qa,))
+        ):
             raise_bad_quat(qa, "q")
         finish_out(o, fo, target)
     return o

@@ -110,16 +110,24 @@ def test_the_hint_reaches_the_compiled_code(variant):
         assert "llvm.x86.sse.sfence" in streamed and "sfence" not in plain
 
 
-def test_flat_multiply_kernel_has_the_bits_of_the_row_kernel():
-    # large paired batches go through multiply_pairs, small ones and broadcasts through
-    # the 2-D kernel: one product, whatever the path
+def test_flat_multiply_kernel_has_the_bits_of_the_row_kernel(always_stream):
+    # large paired batches whose result is streamed go through multiply_pairs, the rest
+    # through the 2-D kernel: one product, whatever the path
+    from quatkit._kernels import algebra as A
+
     q = qk.random(N, rng=11)
     p = qk.random(N, rng=12)
-    big = qk.multiply(q, p)
+    rows = np.empty_like(q)
+    A.multiply.parallel(q, p, rows)
+    for stream in (True, None):
+        flat = np.empty(4 * N)
+        assert A.multiply_pairs.parallel(q.reshape(-1), p.reshape(-1), flat, stream) == 0
+        np.testing.assert_array_equal(flat.reshape(N, 4), rows)
+    np.testing.assert_array_equal(qk.multiply(q, p), rows)
     small = np.concatenate(
         [qk.multiply(q[i : i + 1000], p[i : i + 1000]) for i in range(0, N, 1000)]
     )
-    np.testing.assert_array_equal(big, small)
+    np.testing.assert_array_equal(small, rows)
     np.testing.assert_array_equal(
         qk.multiply(q[:1], p),
         np.concatenate([qk.multiply(q[0], p[i : i + 1000]) for i in range(0, N, 1000)]),
@@ -158,3 +166,19 @@ def test_flat_rotate_kernel_names_the_bad_operand():
     v[N - 3, 1] = np.nan
     with pytest.raises(ValueError, match=r"`v`.*first at index 4610"):
         qk.rotate(q, v)
+
+
+def test_no_streaming_when_the_output_starts_just_after_an_input_modulo_4k():
+    nbytes = _store.STREAM_BYTES
+    buf = np.zeros(3 * nbytes // 8 + 4096)
+    a = buf[: nbytes // 8]
+    start = buf.__array_interface__["data"][0]
+    for delta, want in ((0, True), (8, None), (32, None), (120, None), (128, True), (2048, True),
+                        (4088, True), (4096 + 8, None)):  # fmt: skip
+        # an output that begins `delta` bytes after `a`, modulo the page size
+        k = (nbytes + delta) // 8
+        out = buf[k : k + nbytes // 8]
+        assert (out.__array_interface__["data"][0] - start) % 4096 == delta % 4096
+        assert _store.stream_flag(out.nbytes, out, (a,)) is want, delta
+    assert _store.stream_flag(nbytes - 1, buf[:10], (a,)) is None  # too small anyway
+    assert _store.stream_flag(nbytes) is True  # no arrays given: size alone

@@ -29,9 +29,33 @@ _X86 = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686", "x86")
 BLOCK = 1024
 
 
-def stream_flag(nbytes: int):
-    """The ``stream`` argument of a streaming kernel for an output of ``nbytes``."""
-    return True if nbytes >= STREAM_BYTES else None
+# An output that starts a little after an input, modulo 4 KiB, makes each load of the
+# input look like it may depend on a non-temporal store still in flight (4K aliasing):
+# multiply at 10**6 with the result 8-32 bytes after an operand (mod 4096) took
+# 7.2-7.8 ms streamed against 4.9-5.0 ms with plain stores; from 128 bytes on, and at 0,
+# streaming was as fast as usual (3.7-3.9 ms). Large arrays from the allocator start
+# at the same offset in their pages, so the window is hit mostly by reused heap blocks.
+_ALIAS_PERIOD = 4096
+_ALIAS_NEAR = 128
+
+
+def _address(a) -> int:
+    return a.__array_interface__["data"][0]
+
+
+def stream_flag(nbytes: int, out=None, inputs: tuple = ()):
+    """The ``stream`` argument of a streaming kernel for an output of ``nbytes``: True
+    from :data:`STREAM_BYTES` on, unless ``out`` starts less than 128 bytes after one of
+    the ``inputs`` modulo 4 KiB (see above), None otherwise."""
+    if nbytes < STREAM_BYTES:
+        return None
+    if out is not None:
+        o = _address(out)
+        for x in inputs:
+            d = (o - _address(x)) % _ALIAS_PERIOD
+            if 0 < d < _ALIAS_NEAR:
+                return None
+    return True
 
 
 def _nontemporal(builder):

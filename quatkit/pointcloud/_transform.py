@@ -66,7 +66,7 @@ class Plan:
         c3 = _k.NO_SHIFT if c is None else tuple(float(x) for x in c)
         d3 = _k.NO_SHIFT if d is None else tuple(float(x) for x in d)
         kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
-        return int(kern(self.matrix, c3, d3, shift, src, dst, stream_flag(dst.nbytes)))
+        return int(kern(self.matrix, c3, d3, shift, src, dst, stream_flag(dst.nbytes, dst, (src,))))
 
     def normals(self, src: np.ndarray, dst: np.ndarray, parallel=True) -> int:
         """Rotate normals ``src`` (n, 3) into ``dst`` (never shifted)."""
@@ -75,7 +75,7 @@ class Plan:
             return 0
         kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
         z = _k.NO_SHIFT
-        return int(kern(self.matrix, z, z, False, src, dst, stream_flag(dst.nbytes)))
+        return int(kern(self.matrix, z, z, False, src, dst, stream_flag(dst.nbytes, dst, (src,))))
 
 
 def _vec3(x, name: str) -> np.ndarray:
