@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import fast_pair, report_pair, run_binary, run_unary, scalarize
+from ._common import fast_pair, full_rows, report_pair, run_binary, run_unary, scalarize
 from ._kernels import algebra as _k
 from ._kernels._jit import PARALLEL_THRESHOLD
 from ._kernels._store import stream_flag
@@ -107,13 +107,7 @@ def _multiply_large(a2, b2, o2, n: int) -> int:
     """The threaded kernel for ``n`` rows: for full C-contiguous batches whose result is
     streamed (:func:`stream_flag`), the flat, vectorised one with non-temporal stores;
     otherwise the 2-D one (the flat kernel with plain stores measured no faster)."""
-    if (
-        a2.shape[0] == n
-        and b2.shape[0] == n
-        and a2.flags.c_contiguous
-        and b2.flags.c_contiguous
-        and o2.flags.c_contiguous
-    ):
+    if full_rows(n, a2, b2, o2):
         of = o2.reshape(-1)
         af, bf = a2.reshape(-1), b2.reshape(-1)
         nt = stream_flag(of.nbytes, of, (af, bf))

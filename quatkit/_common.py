@@ -51,6 +51,14 @@ def run_unary(
 _ND = np.ndarray
 
 
+def full_rows(n: int, *arrays) -> bool:
+    """True when every array is a C-contiguous batch of exactly ``n`` rows: the layout
+    the flat, vectorised kernels take (``n`` at least the parallel threshold)."""
+    if n < PARALLEL_THRESHOLD:
+        return False
+    return all(a.shape[0] == n and a.flags.c_contiguous for a in arrays)
+
+
 def fast_pair(a, b, ka: int, kb: int, kout: int):
     """The cheap path for the most common calls: two ndarrays of one float dtype, each
     1-D (one element) or 2-D, with equal batch lengths or one of them single; no ``out``.

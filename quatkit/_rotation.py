@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._common import fast_pair, run_binary, run_unary
+from ._common import fast_pair, full_rows, run_binary, run_unary
 from ._kernels import rotation as _k
 from ._kernels._jit import PARALLEL_THRESHOLD
 from ._kernels._store import stream_flag
@@ -124,14 +124,7 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
             raise_nonfinite(vr, "v")
         return
     sign = -1.0 if inverse else 1.0
-    if (
-        n >= PARALLEL_THRESHOLD
-        and q.shape[0] == n
-        and v.shape[0] == n
-        and q.flags.c_contiguous
-        and v.flags.c_contiguous
-        and out.flags.c_contiguous
-    ):  # full batches, flat: the vectorised kernel
+    if full_rows(n, q, v, out):  # full batches, flat: the vectorised kernel
         of = out.reshape(-1)
         nt = stream_flag(of.nbytes, of, (q, v))
         if _k.rotate_pairs.parallel(q.reshape(-1), v.reshape(-1), of, sign, nt):

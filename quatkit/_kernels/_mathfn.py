@@ -351,13 +351,16 @@ def _atan2_finish(hi, lo, u, tail, x, y):
 
 
 @inline
+def _atan2_breaks(a, b):
+    """The interval of ``a/b`` (breaks at 1/4, 23/32, 11/8, 4) as four nested flags."""
+    return a > 0.25 * b, a > 0.71875 * b, a > 1.375 * b, a > 4.0 * b
+
+
+@inline
 def _atan2_pq(a, b):
-    """The interval of ``a/b`` (breaks at 1/4, 23/32, 11/8, 4) as flags, and its
-    ``(p, q)``, by selects."""
-    r1 = a > 0.25 * b
-    r2 = a > 0.71875 * b
-    r3 = a > 1.375 * b
-    r4 = a > 4.0 * b
+    """The interval of ``a/b`` as flags (:func:`_atan2_breaks`), and its ``(p, q)``, by
+    selects."""
+    r1, r2, r3, r4 = _atan2_breaks(a, b)
     p = 0.0 if r4 else (1.0 if r2 else (2.0 if r1 else 1.0))
     q = 1.0 if r4 else (2.0 if r3 else (1.0 if r1 else 0.0))
     return r1, r2, r3, r4, p, q
@@ -405,10 +408,7 @@ def atan2_lite_nonneg(a, b):
     and ``atan(c)`` as a sum of exact steps (:data:`_AT_STEPS`), not chains of selects,
     which LLVM turns into masks and blends (``tests/test_mathfn.py`` checks the bits
     against the select form; 10**6 triples: 18.1 against 20.7 ms)."""
-    r1 = a > 0.25 * b
-    r2 = a > 0.71875 * b
-    r3 = a > 1.375 * b
-    r4 = a > 4.0 * b
+    r1, r2, r3, r4 = _atan2_breaks(a, b)
     f1 = 1.0 if r1 else 0.0
     f2 = 1.0 if r2 else 0.0
     f3 = 1.0 if r3 else 0.0
