@@ -3,6 +3,7 @@ one-line errors, safety of input and output."""
 
 import hashlib
 import os
+import signal
 import subprocess
 import sys
 
@@ -233,3 +234,32 @@ def test_sigint_in_a_real_process_leaves_only_the_input(tmp_path):
     assert "interrupted" in err
     assert sorted(os.listdir(tmp_path)) == ["in.npy"]
     assert sha(tmp_path / "in.npy") == before
+
+
+def test_waiting_on_the_writer_is_interrupted_cleanly():
+    # _run waits for the previous block's write with _result: a Ctrl-C while it waits
+    # must arrive as KeyboardInterrupt (Future.result can turn it into a RuntimeError)
+    from concurrent.futures import Future
+
+    from quatkit.pointcloud import _stream
+
+    done = Future()
+    done.set_result(7)
+    assert _stream._result(done) == 7
+    failed = Future()
+    failed.set_exception(OSError("disk full"))
+    with pytest.raises(OSError, match="disk full"):
+        _stream._result(failed)
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        for _ in range(20):  # land the signal at different points of the wait
+            signal.setitimer(signal.ITIMER_REAL, 0.003)
+            with pytest.raises(KeyboardInterrupt):
+                _stream._result(Future())  # never completes
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)

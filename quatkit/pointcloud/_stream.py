@@ -238,6 +238,16 @@ def _summary(input, output, n, bad, plan, t0) -> RotateSummary:
     )  # fmt: skip
 
 
+def _result(fut):
+    """``fut.result()``, waited for by short sleeps. ``Future.result`` blocks in
+    ``Condition.wait``, and a Ctrl-C landing just as that releases its lock leaves the
+    lock released: the KeyboardInterrupt then surfaces as "RuntimeError: cannot release
+    un-acquired lock" (exit status 1, not 130). A sleep is interrupted cleanly."""
+    while not fut.done():
+        time.sleep(0.0005)
+    return fut.result()
+
+
 def _run(src, sink, plan, chunk: int, bar: Progress, client) -> tuple[int, int]:
     """Transform every block; each write runs in a thread while the next block is read
     and transformed (at most one write in flight, so two buffers suffice)."""
@@ -248,7 +258,7 @@ def _run(src, sink, plan, chunk: int, bar: Progress, client) -> tuple[int, int]:
             for b in src.blocks(chunk):
                 if b.points is not None or b.normals is not None:
                     if pending is not None and not sink.overlap:
-                        pending, _ = None, pending.result()
+                        pending, _ = None, _result(pending)
                     pd, nd = sink.targets(b)
                     if client is not None:
                         bad += _remote(client, plan, b, pd, nd)
@@ -261,10 +271,10 @@ def _run(src, sink, plan, chunk: int, bar: Progress, client) -> tuple[int, int]:
                         n += b.points.shape[0]
                         bar.advance(b.points.shape[0])
                 if pending is not None:
-                    pending.result()
+                    _result(pending)
                 pending = pool.submit(sink.write, b)
             if pending is not None:
-                pending, _ = None, pending.result()
+                pending, _ = None, _result(pending)
         except BaseException:
             if pending is not None:
                 wait([pending])  # let the file settle before it is closed and removed
