@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import quatkit as qk
+from quatkit._dispatch import variant as variant_for
 from quatkit._kernels import algebra, rotation
 
 SIZES = [1 << k for k in range(8, 21)]
@@ -91,7 +92,7 @@ def stream_table() -> None:
             for fresh in (False, True):
                 for stream in (None, True):
                     kern, make, shape = _stream_cases(n, stream)[name]
-                    fn = kern.pick(n)
+                    fn = variant_for(kern, n)
                     if fresh:
                         def call(fn=fn, make=make, shape=shape):
                             return fn(*make(np.empty(shape)))

@@ -14,7 +14,9 @@ import numpy as np
 # and one batch size (the serial variant below the parallel threshold, the parallel one
 # at it). Missing modules are skipped.
 WARMUP_MODULES = (
-    "quatkit._warmup_core",
+    "quatkit.algebra",
+    "quatkit.rotation",
+    "quatkit.euler",
     "quatkit.interpolate",
     "quatkit.pointcloud",
     "quatkit.animation",
@@ -38,11 +40,12 @@ def cache_location() -> str:
 def threading_info() -> tuple[str, int]:
     import numba
 
-    from ._kernels import algebra
+    from ._dispatch import variant
+    from ._kernels import _jit, algebra
 
     a = np.zeros((2, 4))
     a[:, 3] = 1.0
-    algebra.normalize.parallel(a, np.empty_like(a))  # the layer is chosen on first use
+    variant(algebra.normalize, _jit.PARALLEL_THRESHOLD)(a, np.empty_like(a))  # picks the layer
     return numba.threading_layer(), numba.get_num_threads()
 
 

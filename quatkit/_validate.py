@@ -29,6 +29,11 @@ __all__ = [
     "raise_nonfinite",
     "raise_zero_length",
     "shape_text",
+    "as_bool",
+    "as_optional_bool",
+    "first_bad",
+    "check_increasing",
+    "raise_first_bad",
 ]
 
 
@@ -193,11 +198,70 @@ def finish_out(out: np.ndarray, flat, tmp: np.ndarray) -> np.ndarray:
     return out
 
 
-def _first_index(mask: np.ndarray) -> tuple[int, object]:
+def as_bool(x, name: str) -> bool:
+    """A flag argument (``degrees``, ``inverse``, ``warn``, ...): only ``True``/``False``
+    (or a NumPy bool) are accepted, so that ``degrees='no'`` is not taken as true."""
+    if x is True or x is False or isinstance(x, np.bool_):
+        return bool(x)
+    raise TypeError(f"Expected `{name}` to be a bool, got {type(x).__name__}.")
+
+
+def as_optional_bool(x, name: str) -> bool | None:
+    """As :func:`as_bool`, with None meaning "decide for me"."""
+    return None if x is None else as_bool(x, name)
+
+
+def first_bad(mask) -> tuple[int, object]:
+    """``(count, index)`` of the set elements of a boolean ``mask``: the index of the
+    first one as an int for a 1-D mask, a tuple of ints otherwise (the form every error
+    message uses)."""
+    mask = np.asarray(mask)
     idx = np.flatnonzero(mask)
+    if len(idx) == 0:
+        return 0, None
     first = np.unravel_index(int(idx[0]), mask.shape) if mask.ndim else ()
     first = tuple(int(i) for i in first)
     return len(idx), first[0] if len(first) == 1 else first
+
+
+def check_increasing(t: np.ndarray, name: str, offsets=None, label=None) -> None:
+    """Key times finite and strictly increasing, or the one ``ValueError`` for both
+    cases: ``Expected `times` (track 2) to be strictly increasing, got times[4] = 1.0
+    after times[3] = 1.0.``
+
+    ``t`` is 1-D; with ``offsets`` (``(T+1,)`` ints, CSR style) it holds T sequences
+    packed end to end, each checked on its own, and positions are counted within each.
+    ``label(i)`` names sequence ``i`` in the message (default: ``" (track i)"`` when
+    there are several, nothing for one).
+    """
+    t = np.asarray(t)
+    off = np.array([0, t.shape[0]]) if offsets is None else np.asarray(offsets)
+    several = off.shape[0] > 2
+
+    def where(k: int) -> tuple[str, int]:
+        tr = int(np.searchsorted(off, k, side="right") - 1)
+        if label is not None:
+            text = label(tr)
+        else:
+            text = f" (track {tr})" if several else ""
+        return text, k - int(off[tr])
+
+    bad = ~np.isfinite(t)
+    if bad.any():
+        k = int(np.argmax(bad))
+        text, j = where(k)
+        raise ValueError(
+            f"Expected `{name}`{text} to be finite, got {name}[{j}] = {float(t[k])!r}."
+        )
+    step = t[1:] > t[:-1]
+    step[off[1:-1] - 1] = True  # no order between the last key of one sequence and the next
+    if not step.all():
+        k = int(np.argmax(~step))
+        text, j = where(k)
+        raise ValueError(
+            f"Expected `{name}`{text} to be strictly increasing, got "
+            f"{name}[{j + 1}] = {float(t[k + 1])!r} after {name}[{j}] = {float(t[k])!r}."
+        )
 
 
 def raise_nonfinite(a: np.ndarray, name: str, core: int = 1):
@@ -207,7 +271,7 @@ def raise_nonfinite(a: np.ndarray, name: str, core: int = 1):
     bad = ~np.isfinite(a).all(axis=axes) if core else ~np.isfinite(a)
     if not bad.any():
         return
-    count, first = _first_index(bad)
+    count, first = first_bad(bad)
     raise ValueError(
         f"`{name}` contains {count} element(s) with NaN or infinite values "
         f"(first at index {first})."
@@ -219,7 +283,7 @@ def raise_zero_length(a: np.ndarray, name: str, what: str, need: str):
     raise_nonfinite(a, name)
     zero = np.einsum("...i,...i->...", a, a) == 0
     if zero.any():
-        count, first = _first_index(zero)
+        count, first = first_bad(zero)
         raise ValueError(
             f"`{name}` contains {count} zero-length {what} (first at index {first}); {need}."
         )
@@ -232,15 +296,29 @@ def raise_bad_quat(q: np.ndarray, name: str = "q", need: str = "a rotation"):
     n2 = np.einsum("...i,...i->...", q.astype(F64), q.astype(F64))
     zero = n2 == 0
     if zero.any():
-        count, first = _first_index(zero)
+        count, first = first_bad(zero)
         raise ValueError(
             f"`{name}` contains {count} zero-norm quaternion(s) (first at index {first}); "
             f"{need} needs a non-zero quaternion."
         )
     over = ~np.isfinite(n2)
     if over.any():
-        count, first = _first_index(over)
+        count, first = first_bad(over)
         raise ValueError(
             f"`{name}` contains {count} quaternion(s) whose norm overflows "
             f"(first at index {first})."
         )
+
+
+def raise_first_bad(items, need: str) -> None:
+    """Raise the error for the first of ``(array, name, core)`` items that holds a bad
+    element: a quaternion (core 4) that is not finite or zero, or a non-finite value."""
+    for a, name, core in items:
+        a = np.asarray(a)
+        if core == 4:
+            with np.errstate(over="ignore", invalid="ignore"):
+                n2 = np.einsum("...i,...i->...", a.astype(F64), a.astype(F64))
+            if not (np.isfinite(a).all() and (n2 > 0).all() and np.isfinite(n2).all()):
+                raise_bad_quat(a, name, need)
+        else:
+            raise_nonfinite(a, name, core=core)

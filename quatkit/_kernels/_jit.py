@@ -26,7 +26,7 @@ import numba
 
 __all__ = [
     "CACHE", "PARALLEL_THRESHOLD", "STREAM_BYTES", "scalar", "inline", "batch", "serial",
-    "BatchKernel",
+    "BatchKernel", "FlatTwin", "flat_twin",
 ]  # fmt: skip
 
 
@@ -39,16 +39,13 @@ def _env_flag(name: str, default: bool) -> bool:
 
 CACHE: bool = _env_flag("QUATKIT_CACHE", True)
 
-# Measured with benchmarks/bench_threshold.py on 2 cores (quiet machine): for the cheapest
-# kernels (multiply, normalize, rotate) the prange variant first wins at 2**11 elements
-# (13.4 vs 10.9 us for multiply) and is 1.5x faster at 2**12; 2**12 leaves a margin for
-# the thread start-up on a busier machine.
+# Measured with benchmarks/bench_threshold.py (benchmarks/TUNING.md): for the cheapest
+# kernels (multiply, normalize, rotate) the prange variant first wins at 2**11 elements;
+# 2**12 leaves a margin for the thread start-up on a busier machine.
 PARALLEL_THRESHOLD: int = int(os.environ.get("QUATKIT_PARALLEL_THRESHOLD", 1 << 12))
 
-# Outputs from this size bypass the cache. `python benchmarks/bench_threshold.py --stream`
-# on the quiet 2-core machine (8 MiB L3): at 9 MiB streamed stores were as fast or 3%
-# slower (rotate one 202 vs 207 us, to_matrix 658 vs 676 us), at 18 MiB faster
-# (to_matrix 1665 vs 1342 us), at 36 MiB 1.3-1.5x faster.
+# Outputs from this size bypass the cache: `python benchmarks/bench_threshold.py --stream`
+# found no gain at 9 MiB and a gain from 18 MiB on (benchmarks/TUNING.md).
 STREAM_BYTES: int = int(os.environ.get("QUATKIT_STREAM_BYTES", 1 << 24))
 
 # Never fastmath: it would drop NaN/inf semantics that the public layer relies on.
@@ -104,12 +101,15 @@ def serial(fn):
 
 class BatchKernel:
     """One kernel body compiled twice: ``serial`` (nogil, for worker threads and small
-    batches) and ``parallel`` (``prange`` over the batch). ``pick(n)`` chooses by size."""
+    batches) and ``parallel`` (``prange`` over the batch). Which one runs is decided in
+    :mod:`quatkit._dispatch`, nowhere else. ``flat`` is the kernel's :class:`FlatTwin`,
+    if it has one."""
 
-    __slots__ = ("name", "serial", "parallel")
+    __slots__ = ("name", "serial", "parallel", "flat")
 
     def __init__(self, fn):
         self.name = f"{fn.__module__}.{fn.__qualname__}"
+        self.flat = None
         self.serial = numba.njit(cache=False, **_COMMON)(_renamed(fn, "serial"))
         self.parallel = numba.njit(cache=False, parallel=True, **_COMMON)(_renamed(fn, "parallel"))
         _enable_cache(self.serial)
@@ -117,16 +117,44 @@ class BatchKernel:
         REGISTRY.append((self.name + "[serial]", self.serial))
         REGISTRY.append((self.name + "[parallel]", self.parallel))
 
-    def pick(self, n: int):
-        return self.parallel if n >= PARALLEL_THRESHOLD else self.serial
-
-    def __call__(self, n: int, *args):
-        return self.pick(n)(*args)
 
 
 def batch(fn) -> BatchKernel:
     """Decorator: the body loops with ``numba.prange`` (a plain range when serial)."""
     return BatchKernel(fn)
+
+
+class FlatTwin:
+    """A second form of a row kernel for full batches: the same arguments, with every
+    array given as the flat 1-D view of a C-contiguous ``(n, c)`` batch, and a trailing
+    ``stream`` argument (True or None, see :mod:`._store`) when ``streams``. Indexed flat
+    from 0, its loop vectorises where the 2-D form (any strides, a broadcast row) cannot.
+
+    ``min_rows``: the smallest batch it is used for; ``stream_only``: used only when the
+    result is written with non-temporal stores (where it is no faster with plain ones).
+    """
+
+    __slots__ = ("kernel", "min_rows", "stream_only", "streams")
+
+    def __init__(self, kernel, min_rows: int, stream_only: bool, streams: bool):
+        self.kernel = kernel
+        self.min_rows = min_rows
+        self.stream_only = stream_only
+        self.streams = streams
+
+
+def flat_twin(
+    general: BatchKernel,
+    twin: BatchKernel,
+    *,
+    min_rows: int | None = None,
+    stream_only: bool = False,
+    streams: bool = True,
+) -> None:
+    """Register ``twin`` as the flat form of ``general`` (see :class:`FlatTwin`)."""
+    general.flat = FlatTwin(
+        twin, PARALLEL_THRESHOLD if min_rows is None else min_rows, stream_only, streams
+    )
 
 
 def compiled_signatures() -> int:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba.extending import overload
 
-from ._jit import scalar
+from ._jit import inline, scalar
 
 
 @scalar
@@ -15,6 +15,21 @@ def row_step(a):
     row without being copied.
     """
     return 1 if a.shape[0] > 1 else 0
+
+
+@inline
+def row4(a, i):
+    """Row ``i`` of a 2-D ``(n, 4)`` batch as a 4-tuple, in the array's precision."""
+    return (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+
+
+@inline
+def put4(out, i, r):
+    """``out[i, :4] = r`` for a 4-tuple ``r``."""
+    out[i, 0] = r[0]
+    out[i, 1] = r[1]
+    out[i, 2] = r[2]
+    out[i, 3] = r[3]
 
 
 # A batch of quaternions reaches some kernels either flat (the ``(4 n,)`` view of a

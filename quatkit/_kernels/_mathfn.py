@@ -1,7 +1,8 @@
-"""Fast, accurate scalar sine/cosine and arc tangent for numba kernels.
+"""Every polynomial of quatkit's kernels: fast, accurate scalar sine/cosine and arc
+tangent for numba kernels.
 
 Without a vector math library numba calls the C library for ``math.sin``, ``math.cos``
-and ``math.atan2``, at 25-30 ns a call here. These functions are plain floating-point
+and ``math.atan2``, a call each that keeps a loop scalar. These functions are plain floating-point
 code, without branches on the data in their fast paths:
 
 ``sincos(x)``
@@ -11,7 +12,7 @@ code, without branches on the data in their fast paths:
     float64, within 1 ulp; signed zeros, infinities and NaN exactly as ``math.atan2``.
 ``sincosf(x)``, ``atan2f(y, x)``
     float32 in, float32 out, within 1 float32 ulp: shorter polynomials, evaluated in
-    float64 (a sincosf in float32 arithmetic measured 4% faster, at 1.5 ulp).
+    float64 (a sincosf in float32 arithmetic was slightly faster, at 1.5 ulp).
 ``sincos_fast(x)``, ``atan2_fast(y, x)``
     the same without the C-library fallback and inlined, so that a loop calling them can
     be vectorised by LLVM. ``sincos_fast`` is valid for ``|x| <= SINCOS_MAX`` and gives
@@ -24,6 +25,9 @@ code, without branches on the data in their fast paths:
     within 3 ulp (2.4 measured) on ``atan2_fast``'s domain: without its double-word
     corrections, a third faster; for results that are combined further anyway (Euler
     angles, whose kernel shows why its arguments need no fallback).
+``sin_poly(r)``, ``atan_poly(z)``
+    short-range forms for arguments known to lie in ``|r| <= π/2`` and
+    ``0 <= z <= tan(π/8)`` (the slerp kernels): no reduction, generic in the precision.
 
 Accuracy is pinned by ``tests/test_mathfn.py`` against ``numpy.longdouble``.
 """
@@ -407,7 +411,7 @@ def atan2_lite_nonneg(a, b):
     Written for the vectoriser: the interval flags as 0.0/1.0, ``(p, q)`` as their sums
     and ``atan(c)`` as a sum of exact steps (:data:`_AT_STEPS`), not chains of selects,
     which LLVM turns into masks and blends (``tests/test_mathfn.py`` checks the bits
-    against the select form; 10**6 triples: 18.1 against 20.7 ms)."""
+    against the select form; benchmarks/bench_mathfn.py times both)."""
     r1, r2, r3, r4 = _atan2_breaks(a, b)
     f1 = 1.0 if r1 else 0.0
     f2 = 1.0 if r2 else 0.0
@@ -490,3 +494,60 @@ def _atan2_fix(y, x, out):
 @inline
 def _in_fast_domain(m):
     return (m <= _ATAN_HUGE) & ((m >= _ATAN_SMALL) | (m == 0.0))
+
+
+# ---------------------------------------------------------------- short-range polynomials
+# For arguments already known to lie in a small interval (the slerp weights and the
+# 4-D chord angle of :mod:`quatkit._kernels.interpolate._slerp`): no range reduction, no
+# interval selection, generic in the working precision ``T = type(x)`` (float32 input is
+# computed in float32 with shorter polynomials), evaluated by Horner's rule.
+
+
+@inline
+def sin_poly(r):
+    """``sin(r)`` for ``|r| ≤ π/2``: least-squares fits at Chebyshev nodes of
+    ``(sin r − r)/r³`` in ``r²``; within 2.2 ulp of 1 (float64) and 1 ulp (float32)."""
+    T = type(r)
+    r2 = r * r
+    if T(1.0) + T(1e-10) == T(1.0):  # float32
+        p = T(2.6348154733568663e-06)
+        p = p * r2 - T(0.00019822761532850564)
+        p = p * r2 + T(0.008333242498338223)
+        p = p * r2 - T(0.1666666567325592)
+    else:
+        p = T(2.6902705739446537e-15)
+        p = p * r2 - T(7.640181473631703e-13)
+        p = p * r2 + T(1.6058838056831776e-10)
+        p = p * r2 - T(2.5052105012640738e-08)
+        p = p * r2 + T(2.7557319193146634e-06)
+        p = p * r2 - T(0.0001984126984112282)
+        p = p * r2 + T(0.00833333333333298)
+        p = p * r2 - T(0.16666666666666663)
+    return r + r * r2 * p
+
+
+@inline
+def atan_poly(z):
+    """``atan(z)`` for ``0 ≤ z ≤ tan(π/8)``: fits as for :func:`sin_poly`; within 0.9 ulp
+    (float64) and 0.6 ulp (float32), relative."""
+    T = type(z)
+    z2 = z * z
+    if T(1.0) + T(1e-10) == T(1.0):  # float32
+        p = T(-0.06459376215934753)
+        p = p * z2 + T(0.10746298730373383)
+        p = p * z2 - T(0.1426423192024231)
+        p = p * z2 + T(0.1999955028295517)
+        p = p * z2 - T(0.3333333134651184)
+    else:
+        p = T(-0.019065209697228566)
+        p = p * z2 + T(0.039129199551729436)
+        p = p * z2 - T(0.0508141764580167)
+        p = p * z2 + T(0.05857260265335719)
+        p = p * z2 - T(0.06664391322988604)
+        p = p * z2 + T(0.0769217293732707)
+        p = p * z2 - T(0.0909090402969027)
+        p = p * z2 + T(0.11111110997624174)
+        p = p * z2 - T(0.1428571428435411)
+        p = p * z2 + T(0.1999999999999297)
+        p = p * z2 - T(0.3333333333333329)
+    return z + z * z2 * p

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import math
 
-from ._interp_scalar import nlerp_call, slerp_call
 from ._jit import scalar
+from .interpolate._slerp import nlerp_call, slerp_call
 
 
 @scalar

@@ -31,10 +31,10 @@ BLOCK = 1024
 
 # An output that starts a little after an input, modulo 4 KiB, makes each load of the
 # input look like it may depend on a non-temporal store still in flight (4K aliasing):
-# multiply at 10**6 with the result 8-32 bytes after an operand (mod 4096) took
-# 7.2-7.8 ms streamed against 4.9-5.0 ms with plain stores; from 128 bytes on, and at 0,
-# streaming was as fast as usual (3.7-3.9 ms). Large arrays from the allocator start
-# at the same offset in their pages, so the window is hit mostly by reused heap blocks.
+# with the result 8-32 bytes after an operand (mod 4096) streamed stores were slower
+# than plain ones, from 128 bytes on and at 0 as fast as usual (benchmarks/TUNING.md).
+# Large arrays from the allocator start at the same offset in their pages, so the
+# window is hit mostly by reused heap blocks.
 _ALIAS_PERIOD = 4096
 _ALIAS_NEAR = 128
 

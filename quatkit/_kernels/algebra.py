@@ -7,7 +7,8 @@ import math
 
 from numba import prange
 
-from ._jit import batch, scalar
+from ._jit import batch, flat_twin, scalar
+from ._layout import put4, row4
 from ._layout import row_step as _step
 from ._scalar import (
     finite4,
@@ -31,15 +32,12 @@ def multiply(a, b, out):
     bad = 0
     for n in prange(out.shape[0]):
         i, j = n * sa, n * sb
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
-        q = (b[j, 0], b[j, 1], b[j, 2], b[j, 3])
+        p = row4(a, i)
+        q = row4(b, j)
         if not (finite4(p) and finite4(q)):
             bad += 1
         r = qmul(p, q)
-        out[n, 0] = r[0]
-        out[n, 1] = r[1]
-        out[n, 2] = r[2]
-        out[n, 3] = r[3]
+        put4(out, n, r)
     return bad
 
 
@@ -65,8 +63,13 @@ def _multiply_block(af, bf, of, stream):
 def multiply_pairs(af, bf, of, stream):
     """:func:`multiply` of two batches of equal length given flat (the ``(4 n,)`` views
     of C-contiguous arrays), into a flat C-contiguous ``of``, by blocks; ``stream`` as in
-    :mod:`._store`. Against :func:`multiply` (2-D, row steps, plain stores) at 10**6 into
-    a fresh result: 3.6-3.7 against 4.5-4.9 ms; plain stores here: 4.5-4.9 ms."""
+    :mod:`._store`.
+
+    Kept beside :func:`multiply` (whose row steps serve broadcast operands, and which
+    does not vectorise) because it is faster into a fresh result when it streams, and no
+    faster with plain stores: ``pytest benchmarks/bench_core.py -k multiply`` and
+    ``python benchmarks/bench_threshold.py --stream`` measure both (README,
+    "Performance")."""
     total = of.shape[0] // 4
     bad = 0
     for blk in prange((total + BLOCK - 1) // BLOCK):
@@ -78,18 +81,18 @@ def multiply_pairs(af, bf, of, stream):
     return bad
 
 
+flat_twin(multiply, multiply_pairs, stream_only=True)
+
+
 @batch
 def conjugate(a, out):
     bad = 0
     for i in prange(out.shape[0]):
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+        p = row4(a, i)
         if not finite4(p):
             bad += 1
         r = qconj(p)
-        out[i, 0] = r[0]
-        out[i, 1] = r[1]
-        out[i, 2] = r[2]
-        out[i, 3] = r[3]
+        put4(out, i, r)
     return bad
 
 
@@ -144,8 +147,8 @@ def dot(a, b, out):
     bad = 0
     for n in prange(out.shape[0]):
         i, j = n * sa, n * sb
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
-        q = (b[j, 0], b[j, 1], b[j, 2], b[j, 3])
+        p = row4(a, i)
+        q = row4(b, j)
         if not (finite4(p) and finite4(q)):
             bad += 1
         out[n] = p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3]
@@ -156,14 +159,11 @@ def dot(a, b, out):
 def exp(a, out):
     bad = 0
     for i in prange(out.shape[0]):
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+        p = row4(a, i)
         if not finite4(p):
             bad += 1
         r = qexp(p)
-        out[i, 0] = r[0]
-        out[i, 1] = r[1]
-        out[i, 2] = r[2]
-        out[i, 3] = r[3]
+        put4(out, i, r)
     return bad
 
 
@@ -171,14 +171,11 @@ def exp(a, out):
 def log(a, out):
     bad = 0
     for i in prange(out.shape[0]):
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+        p = row4(a, i)
         if not valid_rotation(p):
             bad += 1
         r = qlog(p)
-        out[i, 0] = r[0]
-        out[i, 1] = r[1]
-        out[i, 2] = r[2]
-        out[i, 3] = r[3]
+        put4(out, i, r)
     return bad
 
 
@@ -188,15 +185,12 @@ def power(a, t, out):
     bad = 0
     for n in prange(out.shape[0]):
         i = n * sa
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+        p = row4(a, i)
         ti = t[n * st]
         if not (valid_rotation(p) and ti - ti == 0.0):
             bad += 1
         r = qpow(p, ti)
-        out[n, 0] = r[0]
-        out[n, 1] = r[1]
-        out[n, 2] = r[2]
-        out[n, 3] = r[3]
+        put4(out, n, r)
     return bad
 
 
@@ -204,7 +198,7 @@ def power(a, t, out):
 def angle(a, out):
     bad = 0
     for i in prange(out.shape[0]):
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+        p = row4(a, i)
         if not valid_rotation(p):
             bad += 1
         out[i] = qangle(p)
@@ -217,8 +211,8 @@ def angle_between(a, b, out):
     bad = 0
     for n in prange(out.shape[0]):
         i, j = n * sa, n * sb
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
-        q = (b[j, 0], b[j, 1], b[j, 2], b[j, 3])
+        p = row4(a, i)
+        q = row4(b, j)
         if not (valid_rotation(p) and valid_rotation(q)):
             bad += 1
         out[n] = qangle(qmul(qconj(p), q))
@@ -240,3 +234,4 @@ def canonical(a, out):
         out[i, 2] = s * z
         out[i, 3] = s * w
     return bad
+

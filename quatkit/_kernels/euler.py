@@ -17,8 +17,8 @@ from ._scalar import qmul
 
 # Elements per block: the transcendental functions run as one vectorised pass over a
 # block's contiguous scratch arrays (sincos_into / _atan2_block), then the block is
-# assembled. 1024 (scratch of 72 KiB, in L2) against 256 (in L1) measured 16.1 vs
-# 16.7 ms for to_euler and 18.4 vs 18.9 ms for from_euler at 10**6: fewer allocations.
+# assembled. 1024 rows (scratch of 72 KiB, in L2) beat 256 (in L1): fewer allocations
+# (benchmarks/TUNING.md, "Euler blocks").
 _BLOCK = 1024
 
 
@@ -175,10 +175,10 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
 
     Per block of rows, three branch-free passes, each its own function:
     :func:`_euler_arguments`, :func:`_atan2_block` over all three planes,
-    :func:`_euler_assemble` (with the atan2 pass inlined into the parallel loop's body
-    instead, the kernel took 18.4 ms at 10**6, against 16.5), each indexing its slices
-    from 0 (with indices from the block's start, the first and last pass did not
-    vectorise: 16.05 against 15.7 ms).
+    :func:`_euler_assemble` (the atan2 pass inlined into the parallel loop's body
+    instead was slower), each indexing its slices from 0 (with indices from the block's
+    start, the first and last pass did not vectorise); benchmarks/TUNING.md has the
+    measurements.
     """
     i, j, k = i0, j0, k0
     symmetric = i == k

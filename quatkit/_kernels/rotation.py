@@ -6,7 +6,7 @@ import math
 
 from numba import prange
 
-from ._jit import batch, scalar, serial
+from ._jit import batch, flat_twin, scalar
 from ._layout import row_step as _step
 from ._mathfn import atan2, sincos
 from ._scalar import finite3, qrotate, valid_rotation
@@ -16,27 +16,25 @@ from ._store import BLOCK, fence, put
 @batch
 def rotate_paired(q, v, out, sign):
     """``out[i] = rotate(q[i], v[i])``; ``sign = -1`` rotates by the inverse (``w → −w``
-    is the conjugate up to an overall sign, which does not change the rotation).
+    is the conjugate up to an overall sign, which does not change the rotation). Returns
+    the count of bad quaternions plus bad vectors.
 
     Any 2-D views, a batch of one broadcast; plain stores (this loop does not vectorise,
-    and its scalar non-temporal stores measured twice as slow into fresh outputs of
-    1-36 MiB). Full C-contiguous batches go through :func:`rotate_pairs`."""
+    and its scalar non-temporal stores measured slower into fresh outputs:
+    ``python benchmarks/bench_threshold.py --stream``). Full C-contiguous batches go
+    through :func:`rotate_pairs`."""
     sq, sv = _step(q), _step(v)
-    badq = 0
-    badv = 0
+    bad = 0
     for n in prange(out.shape[0]):
         i, j = n * sq, n * sv
         p = (q[i, 0], q[i, 1], q[i, 2], sign * q[i, 3])
         u = (v[j, 0], v[j, 1], v[j, 2])
-        if not valid_rotation(p):
-            badq += 1
-        if not finite3(u):
-            badv += 1
+        bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
         r = qrotate(p, u)
         out[n, 0] = r[0]
         out[n, 1] = r[1]
         out[n, 2] = r[2]
-    return badq, badv
+    return bad
 
 
 @scalar
@@ -62,9 +60,8 @@ def rotate_pairs(qf, vf, of, sign, stream):
     """:func:`rotate_paired` of full batches given flat (``(4 n,)`` and ``(3 n,)`` views
     of C-contiguous arrays) into a flat C-contiguous ``of``, by blocks; returns the count
     of bad quaternions plus bad vectors. The loop vectorises and, with ``stream``,
-    writes whole vectors non-temporally: at 10**6 into a fresh result 3.66 ms, against
-    3.95 ms with plain stores and 4.27 ms for :func:`rotate_paired`; 10**7: 49-50
-    against 53-57 and 57-60 ms."""
+    writes whole vectors non-temporally; kept beside :func:`rotate_paired` because it
+    is faster on full batches (``pytest benchmarks/bench_core.py -k rotate``)."""
     total = of.shape[0] // 3
     bad = 0
     for blk in prange((total + BLOCK - 1) // BLOCK):
@@ -76,16 +73,7 @@ def rotate_pairs(qf, vf, of, sign, stream):
     return bad
 
 
-@serial
-def rotate_paired_small(q, v, out, sign):
-    """:func:`rotate_paired` serial for small batches, returning the total count of bad
-    quaternions and vectors: an int instead of a tuple back (~0.1 us of a one-element
-    call)."""
-    badq, badv = _rotate_paired_serial(q, v, out, sign)
-    return badq + badv
-
-
-_rotate_paired_serial = rotate_paired.serial
+flat_twin(rotate_paired, rotate_pairs)
 
 
 @batch

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._euler import to_euler
+from ..euler import to_euler
 from ._io import atomic_open
 from .clip import Clip, Joint
 

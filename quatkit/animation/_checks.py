@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import as_float, shape_text
+from .._validate import as_float, check_increasing, first_bad, shape_text
 
 __all__ = ["check_times"]
 
@@ -27,17 +27,7 @@ def check_times(times, name: str, label: str | None = None) -> np.ndarray:
         )
     if t.size == 0:
         raise ValueError(f"Expected {where} to have at least one key, got none.")
-    bad = ~np.isfinite(t)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"Key time {float(t[i])} of {where} at index {i} is not finite.")
-    step = np.diff(t)
-    if (step <= 0).any():
-        i = int(np.flatnonzero(step <= 0)[0]) + 1
-        raise ValueError(
-            f"Key times of {where} must be strictly increasing: {float(t[i])!r} at index {i} "
-            f"follows {float(t[i - 1])!r}."
-        )
+    check_increasing(t, "times", label=None if label else (lambda _: f" of {where}"))
     t.setflags(write=False)
     return t
 
@@ -53,9 +43,8 @@ def _check_values(values, k: int, width: int, name: str, what: str) -> np.ndarra
         raise ValueError(
             f"Expected {k} {what} for {_where(name)} (one per key time), got {v.shape[0]}."
         )
-    bad = ~np.isfinite(v).all(axis=1)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
+    bad, i = first_bad(~np.isfinite(v).all(axis=1))
+    if bad:
         raise ValueError(f"{what.capitalize()} of {_where(name)} at index {i} is not finite.")
     return v
 
@@ -91,8 +80,8 @@ def _check_tangents(tangents, method: str, k: int, width: int, name: str):
             f"Expected the tangents of {_where(name)} to have shape ({k}, 2, {width}) "
             f"(in- and out-tangent per key), got {shape_text(g.shape)}."
         )
-    if not np.isfinite(g).all():
-        i = int(np.flatnonzero(~np.isfinite(g).all(axis=(1, 2)))[0])
+    bad, i = first_bad(~np.isfinite(g).all(axis=(1, 2)))
+    if bad:
         raise ValueError(f"Tangents of {_where(name)} at index {i} are not finite.")
     g.setflags(write=False)
     return g

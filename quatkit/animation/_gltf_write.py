@@ -9,6 +9,7 @@ import struct
 
 import numpy as np
 
+from .._validate import as_optional_bool
 from ._io import atomic_open
 from .clip import Clip
 
@@ -179,6 +180,7 @@ def write_gltf(path, clip: Clip, binary: bool | None = None) -> None:
     >>> clip = Clip([Track("arm", [0, 1], [[0, 0, 0, 1], [0, 0, 1, 0]])])
     >>> write_gltf(os.path.join(tempfile.mkdtemp(), "arm.gltf"), clip)
     """
+    binary = as_optional_bool(binary, "binary")
     if binary is None:
         binary = os.fspath(path).lower().endswith(".glb")
     doc, data = document(clip)

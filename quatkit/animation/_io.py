@@ -1,10 +1,12 @@
-"""File plumbing shared by the clip formats: errors that name the file, atomic writes."""
+"""File plumbing shared by the clip formats: errors that name the file; files are
+written through :func:`quatkit._atomic.atomic_open`."""
 
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+
+from .._atomic import atomic_open
 
 __all__ = ["ClipFileError", "reading", "atomic_open", "file_size"]
 
@@ -34,30 +36,6 @@ def reading(path, where: str = ""):
     except (ValueError, TypeError) as exc:
         loc = _prefix(path) + (f": {where}" if where else "")
         raise ClipFileError(f"{loc}: {exc}") from None
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-@contextlib.contextmanager
-def atomic_open(path, mode: str = "w", **kw):
-    """Open a temporary file next to ``path``; on success it replaces ``path`` in one
-    ``os.replace``, on any error it is removed, so no partial output is ever left."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, mode, **kw) as f:
-            yield f
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def file_size(path) -> int:

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .._euler import from_euler
+from ..euler import from_euler
 from ._bvh_write import write_bvh
 from ._io import error, reading
 from .clip import Clip, Joint, Track, TranslationTrack

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._euler import from_euler
-from .._rotation import from_rotvec
 from .._validate import as_float, shape_text
+from ..euler import from_euler
+from ..rotation import from_rotvec
 from ._checks import (
     _check_method,
     _check_name,

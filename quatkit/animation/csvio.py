@@ -23,7 +23,8 @@ import re
 
 import numpy as np
 
-from .._euler import to_euler
+from .._validate import as_bool
+from ..euler import to_euler
 from ._io import atomic_open, error, reading
 from .clip import Clip, Track
 
@@ -159,6 +160,7 @@ def write_csv(path, clip: Clip, euler: str | None = None, degrees: bool = True) 
     Quaternion files use 17 significant digits, so reading them back gives the same
     float64 values. Translation tracks are not written (CSV holds rotations only).
     """
+    degrees = as_bool(degrees, "degrees")
     if euler is None:
         cols = "x,y,z,w"
     else:

@@ -13,26 +13,12 @@ import os
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import prange
 
-from .._kernels._jit import batch
+from .._dispatch import variant
+from .._kernels import bench as _k
 from .harness import measure
 
 __all__ = ["Bandwidth", "measure_bandwidth", "last_level_cache"]
-
-
-@batch
-def _copy(a, b):
-    for i in prange(a.shape[0]):
-        b[i] = a[i]
-    return 0
-
-
-@batch
-def _triad(a, b, c, s):
-    for i in prange(a.shape[0]):
-        a[i] = b[i] + s * c[i]
-    return 0
 
 
 @dataclass(frozen=True)
@@ -73,7 +59,7 @@ def measure_bandwidth(mib: int = 128, repeat: int = 5) -> Bandwidth:
     a = np.empty(n)
     b = np.empty(n)
     c = np.empty(n)
-    copy, triad = _copy.parallel, _triad.parallel
+    copy, triad = variant(_k.copy, n), variant(_k.triad, n)  # threaded: n is large
     # untimed passes: compile (or load) the kernels and fault every page in
     a.fill(1.0)
     c.fill(2.0)

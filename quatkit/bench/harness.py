@@ -12,12 +12,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from .._atomic import atomic_open
 
 __all__ = [
     "SCHEMA",
@@ -206,20 +207,12 @@ def validate_doc(doc) -> dict:
 
 
 def write_json(doc: dict, path) -> str:
-    """Write ``doc`` to ``path`` atomically (temp file in the same folder, then replace)."""
+    """Write ``doc`` to ``path`` atomically (:func:`quatkit._atomic.atomic_open`)."""
     path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".quatkit-bench-", suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(doc, f, indent=1, allow_nan=False)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with atomic_open(path, "w", encoding="utf-8") as f:
+        json.dump(doc, f, indent=1, allow_nan=False)
+        f.write("\n")
     return path
 
 

@@ -14,12 +14,11 @@ library import happens inside a function, so this registry loads without them.
 from __future__ import annotations
 
 import importlib.util
-from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import data
+from .spec import SEQ, Impl, Op, same
 
 __all__ = ["LIBS", "MODULES", "Impl", "Op", "registry", "available", "core_ops"]
 
@@ -32,46 +31,6 @@ MODULES = {
     "rowan": "rowan",
 }
 REFERENCE = "scipy"
-SEQ = "xyz"
-
-
-def _same(x):
-    return x
-
-
-@dataclass
-class Impl:
-    """One library's way of doing an op: ``run(*prepare(*inputs))``."""
-
-    run: Callable
-    prepare: Callable | None = None
-    output: Callable = _same
-    float64_only: bool = False
-    note: str = ""
-
-
-@dataclass
-class Op:
-    """An operation, its inputs and the memory traffic it needs.
-
-    ``io`` is (floats read, floats written) per element, counted once each as STREAM
-    does; with the measured bandwidth it gives the op's lower-bound time. ``compare``
-    says how results are checked: ``"quat"`` up to sign, ``"rotvec"`` as the rotation
-    they name, ``"array"`` entry by entry.
-    """
-
-    name: str
-    title: str
-    make: Callable[[int, np.dtype], tuple]
-    io: tuple[int, int]
-    compare: str = "array"
-    memory_bound: bool = True
-    total: bool = False
-    impls: dict[str, Impl] = field(default_factory=dict)
-    elements: Callable[[int], int] = _same
-
-    def bytes(self, n: int, dtype) -> int:
-        return (self.io[0] + self.io[1]) * np.dtype(dtype).itemsize * self.elements(n)
 
 
 def available(lib: str) -> bool:
@@ -232,7 +191,7 @@ def registry(libs=LIBS) -> tuple[dict[str, Op], list[str]]:
     for name, (title, io, cmp, mem, total) in _SPECS.items():
         if name in INTERP_OPS and not has_interp:
             continue
-        elements = data_elements if name.startswith("sample_") else _same
+        elements = data_elements if name.startswith("sample_") else same
         ops[name] = Op(name, title, _make(name), io, cmp, mem, total, elements=elements)
     tables = {"quatkit": lambda: _quatkit_impls(has_interp), "scipy": _scipy_impls}
     from . import peers

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ops import SEQ, Impl
+from .spec import SEQ, Impl
 
 __all__ = ["TABLES"]
 

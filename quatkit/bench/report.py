@@ -4,9 +4,8 @@ comparison with an earlier run, and the throughput-versus-N plot with its roofli
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 
+from .._atomic import atomic_path
 from .harness import Regression
 
 __all__ = ["header", "table", "format_time", "compare_table", "plot", "PlotUnavailable"]
@@ -217,15 +216,9 @@ def plot(doc: dict, path) -> str:
         fig.legend(handles=handles, loc="lower right", fontsize=9)
     fig.suptitle(f"quatkit bench, {dtype}, {doc['machine']['threads']} thread(s)")
     fig.tight_layout()
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".quatkit-plot-", suffix=".png", dir=folder)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path

@@ -6,9 +6,9 @@ import ctypes
 import errno
 import os
 import sys
-import tempfile
 import time
-from contextlib import contextmanager
+
+from .._atomic import atomic_path
 
 FORMATS = {
     ".npy": "npy",
@@ -55,38 +55,11 @@ def check_paths(src: str, dst: str, force: bool) -> None:
         raise FileNotFoundError(f"Output folder {parent!r} does not exist.")
 
 
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-@contextmanager
 def atomic_output(path: str, force: bool):
-    """Yield a temporary path in the output's folder; on success move it into place.
-
-    On any error or interruption the temporary file is removed, so no partial output is
-    ever visible under ``path``.
-    """
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(
-        prefix="." + os.path.basename(path) + ".", suffix=".part", dir=folder
-    )
-    os.close(fd)
-    try:
-        yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())
-        if not force and os.path.exists(path):
-            raise FileExistsError(
-                f"Output file {path!r} appeared while writing; pass force=True to overwrite it."
-            )
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.remove(tmp)
-        except OSError:
-            pass
-        raise
+    """A temporary path in the output's folder that becomes ``path`` on success
+    (:func:`quatkit._atomic.atomic_path`); without ``force`` a file that appeared under
+    ``path`` meanwhile is not replaced."""
+    return atomic_path(path, overwrite=force)
 
 
 def preallocate(f, nbytes: int) -> None:

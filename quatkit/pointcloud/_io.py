@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from .._validate import as_bool
 from ._files import format_of
 from ._stream import _open_source
 
@@ -34,6 +35,7 @@ def read_points(path, normals: bool = False):
     >>> pts.shape
     (2000, 3)
     """
+    normals = as_bool(normals, "normals")
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"Input file {path!r} does not exist.")

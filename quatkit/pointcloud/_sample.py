@@ -11,6 +11,7 @@ import os
 
 import numpy as np
 
+from .._atomic import atomic_open
 from ._ply_header import Element, Prop, header_bytes
 
 _SAMPLE = os.path.join(os.path.dirname(os.path.dirname(__file__)), "data", "sample_cloud.ply")
@@ -60,7 +61,7 @@ def make_sample(path, n: int = 2000, seed: int = 0, encoding: str = "binary_litt
     rec["blue"] = 128
     items = [("line", "comment torus sample made by quatkit.pointcloud.make_sample"),
              ("element", elem)]  # fmt: skip
-    with open(path, "wb") as f:
+    with atomic_open(path, "wb") as f:
         f.write(header_bytes(items, encoding))
         if encoding == "ascii":
             f.write(("\n".join(ascii_lines(rec, elem)) + "\n").encode("ascii"))
@@ -83,6 +84,5 @@ def sample_path() -> str:
 
     p = os.path.join(tempfile.gettempdir(), "quatkit_sample_cloud.ply")
     if not os.path.isfile(p):
-        make_sample(p + ".part")
-        os.replace(p + ".part", p)
+        make_sample(p)
     return p

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validate import as_bool, as_optional_bool
 from ._base import F64
 from ._files import Progress, atomic_output, check_paths, format_of
 from ._transform import DEFAULT_CHUNK, CentroidSum, make_plan
@@ -184,6 +185,8 @@ def rotate_file(
     """
     t0 = time.perf_counter()
     input, output = os.fspath(input), os.fspath(output)
+    force = as_bool(force, "force")
+    progress = as_optional_bool(progress, "progress")
     chunk = _chunk(chunk_size)
     coord = _coord(dtype)
     fin, fout = format_of(input, "input"), format_of(output, "output")
@@ -196,7 +199,7 @@ def rotate_file(
         raise ValueError("`dtype` does not apply to LAS output (coordinates are scaled ints).")
     check_paths(input, output, force)
     if client is not None and fin == fout == "npy":
-        from .. import dask as qdask
+        from . import dask as qdask
 
         res = qdask.rotate_npy_file(
             input, output, rotation, translate=translate, about=about,

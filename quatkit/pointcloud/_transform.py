@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._dispatch import run, stream
 from .._kernels import rotation as _k
-from .._kernels._store import stream_flag
 from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, shape_text
 
 __all__ = [
@@ -65,17 +65,19 @@ class Plan:
         shift = c is not None or d is not None
         c3 = _k.NO_SHIFT if c is None else tuple(float(x) for x in c)
         d3 = _k.NO_SHIFT if d is None else tuple(float(x) for x in d)
-        kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
-        return int(kern(self.matrix, c3, d3, shift, src, dst, stream_flag(dst.nbytes, dst, (src,))))
+        nt = stream(dst, (src,))
+        return int(
+            run(_k.rotate_one, n, self.matrix, c3, d3, shift, src, dst, nt, threads=parallel)
+        )
 
     def normals(self, src: np.ndarray, dst: np.ndarray, parallel=True) -> int:
         """Rotate normals ``src`` (n, 3) into ``dst`` (never shifted)."""
         n = src.shape[0]
         if n == 0:
             return 0
-        kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
         z = _k.NO_SHIFT
-        return int(kern(self.matrix, z, z, False, src, dst, stream_flag(dst.nbytes, dst, (src,))))
+        nt = stream(dst, (src,))
+        return int(run(_k.rotate_one, n, self.matrix, z, z, False, src, dst, nt, threads=parallel))
 
 
 def _vec3(x, name: str) -> np.ndarray:
@@ -90,7 +92,7 @@ def _vec3(x, name: str) -> np.ndarray:
 
 def rotation_matrix(rotation) -> np.ndarray:
     """The float64 3×3 matrix of one quaternion ``(x, y, z, w)`` (``q/‖q‖``)."""
-    from .._rotation import to_matrix
+    from ..rotation import to_matrix
 
     q = as_last(rotation, 4, "rotation")
     if q.shape != (4,):

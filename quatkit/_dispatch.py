@@ -1,0 +1,229 @@
+"""The one place that decides how a batch kernel runs.
+
+Every public function validates its input (:mod:`quatkit._validate`), then hands plain
+2-D views to one of the runners here, which choose
+
+- serial or threaded: :func:`variant`, by the work of the call (elements × relative
+  cost) against :data:`~quatkit._kernels._jit.PARALLEL_THRESHOLD`, and serial where the
+  work cannot be split or the caller runs on a worker thread (``threads=False``);
+- flat or 2-D: :func:`rows` uses a kernel's :class:`~quatkit._kernels._jit.FlatTwin`
+  for full C-contiguous batches;
+- plain or non-temporal stores: :func:`stream`, by the size of the result and its
+  placement against the inputs (:func:`quatkit._kernels._store.stream_flag`).
+
+No other module calls ``.serial`` / ``.parallel`` or a flat twin itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._kernels._jit import PARALLEL_THRESHOLD
+from ._kernels._store import stream_flag
+from ._validate import (
+    F32,
+    F64,
+    as_float,
+    as_last,
+    batch_shape,
+    common_dtype,
+    finish_out,
+    flat,
+    prepare_out,
+    raise_bad_quat,
+    raise_nonfinite,
+)
+
+__all__ = [
+    "variant",
+    "run",
+    "rows",
+    "stream",
+    "run_unary",
+    "run_binary",
+    "fast_pair",
+    "scalarize",
+]
+
+
+def variant(kernel, work: int, parts: int = 2, threads: bool = True):
+    """The compiled variant of ``kernel`` for ``work`` (elements × relative cost):
+    threaded from the threshold on, serial below it, when the work is in fewer than two
+    independent ``parts``, or when the caller must not start threads."""
+    if threads and parts >= 2 and work >= PARALLEL_THRESHOLD:
+        return kernel.parallel
+    return kernel.serial
+
+
+def run(kernel, n: int, *args, cost: int = 1, parts: int = 2, threads: bool = True):
+    """``kernel(*args)`` over ``n`` elements of relative ``cost`` (see :func:`variant`)."""
+    return variant(kernel, n * cost, parts, threads)(*args)
+
+
+def stream(out: np.ndarray, inputs: tuple = ()):
+    """The ``stream`` argument of a kernel that writes ``out``: True (non-temporal
+    stores) for a large result placed well apart from its inputs, else None."""
+    return stream_flag(out.nbytes, out, inputs)
+
+
+def _full(n: int, arrays) -> bool:
+    for a in arrays:
+        if a.shape[0] != n or not a.flags.c_contiguous:
+            return False
+    return True
+
+
+def rows(
+    kernel, n: int, inputs: tuple, out: np.ndarray, *extra, cost: int = 1, threads: bool = True
+):
+    """A row kernel ``kernel(*inputs, out, *extra)`` over ``n`` rows of relative ``cost``
+    (each input ``(n, ...)`` or a single broadcast row). Full C-contiguous batches go to
+    the kernel's flat twin where it has one and its conditions hold."""
+    twin = kernel.flat
+    if twin is not None and threads and n >= twin.min_rows and _full(n, inputs + (out,)):
+        fo = out.reshape(-1)
+        fi = tuple(a.reshape(-1) for a in inputs)
+        if not twin.streams:
+            return variant(twin.kernel, n * cost)(*fi, fo, *extra)
+        nt = stream_flag(fo.nbytes, fo, fi)
+        if nt or not twin.stream_only:
+            return variant(twin.kernel, n * cost)(*fi, fo, *extra, nt)
+    if threads and n * cost >= PARALLEL_THRESHOLD:
+        return kernel.parallel(*inputs, out, *extra)
+    return kernel.serial(*inputs, out, *extra)
+
+
+def scalarize(o: np.ndarray):
+    """A 0-d result becomes a NumPy scalar, as NumPy's own reductions return."""
+    return o[()] if o.ndim == 0 else o
+
+
+def run_unary(
+    kernel, q, out, name: str, cin: int, cout: tuple, need: str | None, extra: tuple = ()
+):
+    """One input of shape ``(..., cin)`` → output ``(...,) + cout``.
+
+    ``need`` says what a bad element means: ``None`` means only NaN/inf are refused,
+    otherwise zero-norm quaternions are refused too, with ``need`` in the message.
+    """
+    a = as_last(q, cin, name)
+    bshape = a.shape[:-1]
+    o, fo = prepare_out(out, bshape, cout, a.dtype, (a,))
+    n = a.size // cin
+    if n == 0:
+        return o
+    a2 = a if a.ndim == 2 else a.reshape(-1, cin)
+    target = fo if fo is not None else np.empty((n,) + cout, a.dtype)
+    bad = rows(kernel, n, (a2,), target, *extra)
+    if bad:
+        _report(a, name, cin, need)
+        raise ValueError(f"`{name}` contains invalid values.")  # pragma: no cover
+    return finish_out(o, fo, target)
+
+
+_ND = np.ndarray
+
+
+def fast_pair(a, b, ka: int, kb: int, kout: int):
+    """The cheap path for the most common calls: two ndarrays of one float dtype, each
+    1-D (one element) or 2-D, with equal batch lengths or one of them single; no ``out``.
+    Returns ``(a2, b2, o, o2, n)`` (2-D inputs, the result, its 2-D view and its length)
+    or None. Every attribute read here costs ~0.1 us: one-element calls are dominated by
+    this function, so each is read once."""
+    if type(a) is not _ND or type(b) is not _ND:
+        return None
+    dt = a.dtype
+    if dt is not b.dtype or (dt is not F64 and dt is not F32):
+        return None
+    sa = a.shape
+    sb = b.shape
+    na = len(sa)
+    nb = len(sb)
+    if na == 2:
+        if sa[1] != ka:
+            return None
+        n = sa[0]
+        if nb == 2:
+            if sb[1] != kb or sb[0] != n:
+                return None
+            o = np.empty((n, kout) if kout else (n,), dt)
+            return a, b, o, o, n
+    elif na == 1:
+        if sa[0] != ka:
+            return None
+        a = a.reshape(1, ka)
+        if nb == 1:
+            if sb[0] != kb:
+                return None
+            o2 = np.empty((1, kout) if kout else (1,), dt)
+            return a, b.reshape(1, kb), (o2[0] if kout else o2.reshape(())), o2, 1
+        if nb != 2 or sb[1] != kb:
+            return None
+        n = sb[0]
+        o = np.empty((n, kout) if kout else (n,), dt)
+        return a, b, o, o, n
+    else:
+        return None
+    if nb != 1 or sb[0] != kb:
+        return None
+    o = np.empty((n, kout) if kout else (n,), dt)
+    return a, b.reshape(1, kb), o, o, n
+
+
+def run_binary(
+    kernel,
+    a,
+    b,
+    out,
+    names: tuple,
+    cin: tuple,
+    cout: tuple,
+    need: str | None,
+    extra: tuple = (),
+    report=None,
+):
+    """Two inputs broadcast over their leading axes → output ``(...,) + cout``.
+
+    ``cin`` gives each input's last-axis length; 0 means one number per element (no core
+    axis). On bad elements ``report(x, y)`` raises (default: NaN/inf, and zero-norm
+    quaternions when ``need`` is given).
+    """
+    if out is None and cin[0] and cin[1]:
+        fp = fast_pair(a, b, cin[0], cin[1], cout[0] if cout else 0)
+        if fp is not None:
+            a2, b2, o, o2, n = fp
+            if n and rows(kernel, n, (a2, b2), o2, *extra):
+                report_pair(a2, b2, names, cin, need, report)
+            return o
+    x = as_last(a, cin[0], names[0]) if cin[0] else as_float(a, names[0])
+    y = as_last(b, cin[1], names[1]) if cin[1] else as_float(b, names[1])
+    ca, cb = (1 if cin[0] else 0), (1 if cin[1] else 0)
+    bshape = batch_shape((x, ca, names[0]), (y, cb, names[1]))
+    dt = common_dtype(x, y)
+    o, fo = prepare_out(out, bshape, cout, dt, (x, y))
+    n = o.size // (cout[0] if cout else 1)
+    if n == 0:
+        return o
+    x2 = flat(x, bshape, dt, core=ca)
+    y2 = flat(y, bshape, dt, core=cb)
+    target = fo if fo is not None else np.empty((n,) + cout, dt)
+    bad = rows(kernel, n, (x2, y2), target, *extra)
+    if bad:
+        report_pair(x, y, names, cin, need, report)
+    return finish_out(o, fo, target)
+
+
+def report_pair(a, b, names, cin, need, report=None):
+    if report is not None:
+        report(a, b)
+    else:
+        _report(a, names[0], cin[0], need)
+        _report(b, names[1], cin[1], need)
+    raise ValueError(f"`{names[0]}` or `{names[1]}` contains invalid values.")  # pragma: no cover
+
+
+def _report(a: np.ndarray, name: str, core: int, need: str | None):
+    if need is None or core != 4:
+        raise_nonfinite(a, name, core=1 if core else 0)
+    else:
+        raise_bad_quat(a, name, need)

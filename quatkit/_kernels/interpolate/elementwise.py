@@ -1,0 +1,257 @@
+"""Batch loops of element-wise interpolation and of key sequences (squad control points,
+sign unflipping). Each returns the number of bad elements it met; the public layer raises.
+
+``*_pairs`` loops take C-contiguous ``(n, 4)`` arrays and index them flat, so that LLVM
+sees unit-stride interleaved access and vectorises the loop; ``*_strided`` loops take any
+2-D views (broadcast inputs have zero strides) and run scalar.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from .._jit import batch, flat_twin, scalar, serial
+from .._layout import put4, row4
+from .._scalar import finite4, qexp, qmul, valid_rotation
+from ._slerp import nlerp_call, nlerp_fast, slerp_call, slerp_fast
+
+SLERP = 0
+NLERP = 1
+
+
+# Work is split into chunks: the prange loop hands out chunks to threads and each chunk
+# is a plain serial loop. This keeps numba's parallel transform away from the tuple code
+# of the inlined helpers, and gives LLVM an inner loop it can vectorise.
+CHUNK = 2048
+
+
+@scalar
+def chunks(n):
+    return (n + CHUNK - 1) // CHUNK
+
+
+@serial
+def _slerp_flat(af, bf, t, of):
+    # Indices from 0 (not from a chunk start) let LLVM prove them non-negative, which it
+    # needs to drop numba's wraparound of negative indices and vectorise. Flags go to an
+    # int8 array: an int64 counter in the loop would halve the float32 vector length.
+    flags = np.empty(t.shape[0], np.int8)
+    for i in range(t.shape[0]):
+        j = 4 * i
+        p = (af[j], af[j + 1], af[j + 2], af[j + 3])
+        q = (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
+        r, ok, fast = slerp_fast(p, q, t[i])
+        of[j] = r[0]
+        of[j + 1] = r[1]
+        of[j + 2] = r[2]
+        of[j + 3] = r[3]
+        flags[i] = (0 if ok else 1) + (0 if fast else 2)
+    return _settle(af, bf, t, of, flags, SLERP)
+
+
+@serial
+def _nlerp_flat(af, bf, t, of):
+    flags = np.empty(t.shape[0], np.int8)
+    for i in range(t.shape[0]):
+        j = 4 * i
+        p = (af[j], af[j + 1], af[j + 2], af[j + 3])
+        q = (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
+        r, ok, fast = nlerp_fast(p, q, t[i])
+        of[j] = r[0]
+        of[j + 1] = r[1]
+        of[j + 2] = r[2]
+        of[j + 3] = r[3]
+        flags[i] = (0 if ok else 1) + (0 if fast else 2)
+    return _settle(af, bf, t, of, flags, NLERP)
+
+
+@serial
+def _settle(af, bf, t, of, flags, op):
+    """Redo the elements the fast path did not cover (inputs far from unit, t outside
+    [0, 1]: rare) by the path that covers any input; return the number of bad ones."""
+    bad = 0
+    for i in range(t.shape[0]):
+        f = flags[i]
+        bad += f & 1
+        if f & 2:
+            j = 4 * i
+            p = (af[j], af[j + 1], af[j + 2], af[j + 3])
+            q = (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
+            r = slerp_call(p, q, t[i])[0] if op == SLERP else nlerp_call(p, q, t[i])[0]
+            of[j] = r[0]
+            of[j + 1] = r[1]
+            of[j + 2] = r[2]
+            of[j + 3] = r[3]
+    return bad
+
+
+@batch
+def lerp_pairs(af, bf, t, of, op):
+    """``out[i] = slerp(a[i], b[i], t[i])`` (op 0) or ``nlerp`` (op 1) of full batches
+    given flat (the ``(4 n,)`` views of C-contiguous arrays, ``t`` contiguous)."""
+    n = t.shape[0]
+    bad = 0
+    for c in prange(chunks(n)):
+        lo = c * CHUNK
+        hi = min(n, lo + CHUNK)
+        if op == SLERP:
+            bad += _slerp_flat(
+                af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi]
+            )
+        else:
+            bad += _nlerp_flat(
+                af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi]
+            )
+    return bad
+
+
+@batch
+def lerp_strided(a, b, t, out, op):
+    """``out[i] = slerp(a[i], b[i], t[i])`` (op 0) or ``nlerp`` (op 1) for any 2-D views
+    (zero strides where broadcast). Full batches go through :func:`lerp_pairs`, whose
+    loop vectorises (``pytest benchmarks/bench_interpolate.py``)."""
+    bad = 0
+    for i in prange(out.shape[0]):
+        p = row4(a, i)
+        q = row4(b, i)
+        r, ok = slerp_call(p, q, t[i]) if op == SLERP else nlerp_call(p, q, t[i])
+        put4(out, i, r)
+        bad += 0 if ok else 1
+    return bad
+
+
+flat_twin(lerp_strided, lerp_pairs, min_rows=0, streams=False)
+
+
+@batch
+def squad(q0, q1, s0, s1, t, out):
+    """The article's ``slerp(slerp(q0, q1, t), slerp(s0, s1, t), 2t(1-t))``."""
+    bad = 0
+    for i in prange(out.shape[0]):
+        ti = t[i]
+        T = type(ti)
+        p, ok0 = slerp_call(
+            (q0[i, 0], q0[i, 1], q0[i, 2], q0[i, 3]), (q1[i, 0], q1[i, 1], q1[i, 2], q1[i, 3]), ti
+        )
+        r, ok1 = slerp_call(
+            (s0[i, 0], s0[i, 1], s0[i, 2], s0[i, 3]), (s1[i, 0], s1[i, 1], s1[i, 2], s1[i, 3]), ti
+        )
+        s, _ = slerp_call(p, r, T(2.0) * ti * (T(1.0) - ti))
+        out[i, 0] = s[0]
+        out[i, 1] = s[1]
+        out[i, 2] = s[2]
+        out[i, 3] = s[3]
+        bad += 0 if (ok0 and ok1) else 1
+    return bad
+
+
+@batch
+def unflip(q, out):
+    """Along axis 1 of ``(m, k, 4)``: flip each quaternion to the hemisphere of the one
+    before it (as already written to ``out``)."""
+    bad = 0
+    for m in prange(q.shape[0]):
+        px, py, pz, pw = 0.0, 0.0, 0.0, 0.0
+        for k in range(q.shape[1]):
+            x, y, z, w = q[m, k, 0], q[m, k, 1], q[m, k, 2], q[m, k, 3]
+            if not finite4((x, y, z, w)):
+                bad += 1
+            s = -1.0 if px * x + py * y + pz * z + pw * w < 0.0 else 1.0
+            out[m, k, 0] = s * x
+            out[m, k, 1] = s * y
+            out[m, k, 2] = s * z
+            out[m, k, 3] = s * w
+            px, py, pz, pw = out[m, k, 0], out[m, k, 1], out[m, k, 2], out[m, k, 3]
+    return bad
+
+
+@serial
+def _controls_curve(keys, times, out, m):
+    """One curve: the log of each segment once (the next key's backward log is its
+    negative), then every control point from the two logs around its key."""
+    bad = 0
+    nk = keys.shape[1]
+    uniform = times.shape[0] == 0
+    row = 0 if times.shape[0] <= 1 else m
+    q = (keys[m, 0, 0], keys[m, 0, 1], keys[m, 0, 2], keys[m, 0, 3])
+    if not valid_rotation(q):
+        bad += 1
+    u = unit64(q)
+    prev = (0.0, 0.0, 0.0)
+    for k in range(nk):
+        if k + 1 < nk:
+            qn = (keys[m, k + 1, 0], keys[m, k + 1, 1], keys[m, k + 1, 2], keys[m, k + 1, 3])
+            if not valid_rotation(qn):
+                bad += 1
+            un = unit64(qn)
+            nxt = segment_log(u, un)
+        if k == 0 or k == nk - 1:
+            s = q
+        else:
+            wn, wp = 0.25, 0.25
+            if not uniform:
+                dn = times[row, k] - times[row, k - 1]
+                dp = times[row, k + 1] - times[row, k]
+                wn, wp = dn / (2.0 * (dn + dp)), dp / (2.0 * (dn + dp))
+            s = control(u, nxt, prev, wn, wp)
+        out[m, k, 0] = s[0]
+        out[m, k, 1] = s[1]
+        out[m, k, 2] = s[2]
+        out[m, k, 3] = s[3]
+        if k + 1 < nk:
+            q, u, prev = qn, un, nxt
+    return bad
+
+
+@batch
+def squad_controls(keys, times, out):
+    """Control points of each curve ``keys[m]`` (axis 1 = keys).
+
+    ``times`` is ``(0, k)`` for uniform key spacing, else ``(1, k)`` (shared) or
+    ``(m, k)``. See :func:`quatkit.interpolate.squad_controls` for the formula.
+    """
+    bad = 0
+    for m in prange(keys.shape[0]):
+        # np.int64: the parallel prange index is unsigned, and unsigned with signed
+        # integers gives float64 in numba's typing
+        bad += _controls_curve(keys, times, out, np.int64(m))
+    return bad
+
+
+@scalar
+def unit64(q):
+    """``q / ‖q‖`` in float64 (``q`` itself when unit to rounding)."""
+    x, y, z, w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    n2 = x * x + y * y + z * z + w * w
+    if abs(n2 - 1.0) <= 1.7763568394002505e-15:
+        return (x, y, z, w)
+    n = math.sqrt(n2)
+    return (x / n, y / n, z / n, w / n)
+
+
+@scalar
+def segment_log(a, b):
+    """``log(a⁻¹ b)`` of unit quaternions, the short way (``b`` negated when ``a·b < 0``):
+    half the rotation vector from key ``a`` to key ``b``, in the frame of ``a``. The log
+    from ``b`` back to ``a`` is its negative."""
+    r = qmul((-a[0], -a[1], -a[2], a[3]), b)
+    if r[3] < 0.0:
+        r = (-r[0], -r[1], -r[2], -r[3])
+    x, y, z, w = r
+    v = math.sqrt(x * x + y * y + z * z)
+    if v == 0.0:
+        return (0.0, 0.0, 0.0)
+    k = math.atan2(v, w) / v
+    return (k * x, k * y, k * z)
+
+
+@scalar
+def control(u, ln, lp, wn, wp):
+    """``u exp(-(wn log(u⁻¹ q₊) + wp log(u⁻¹ q₋)))`` for a unit key ``u``, from the log of
+    the segment after it, ``ln = log(u⁻¹ q₊)``, and of the segment before it,
+    ``lp = log(q₋⁻¹ u) = -log(u⁻¹ q₋)``. In float64; the result has the sign of ``u``."""
+    v = (-(wn * ln[0] - wp * lp[0]), -(wn * ln[1] - wp * lp[1]), -(wn * ln[2] - wp * lp[2]), 0.0)
+    return qmul(u, qexp(v))

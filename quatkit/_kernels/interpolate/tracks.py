@@ -1,0 +1,339 @@
+"""Batch loops that sample many keyframe tracks at once.
+
+Tracks are packed CSR-style: the keys of track ``i`` are rows ``offsets[i]:offsets[i+1]``
+of ``(N, 4)`` and ``(N,)`` arrays. Work is cut into (track, chunk of samples) items, so
+one long track and many short ones both keep every thread busy.
+
+Method codes: 0 slerp, 1 nlerp, 2 squad, 3 step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from .._jit import batch, inline, scalar, serial
+from .._layout import put4, row4
+from ._deriv import nlerp_d, rates, slerp_d
+from ._slerp import (
+    combine,
+    pair_angle,
+    prep_pair,
+    slerp_unit,
+    slerp_weights,
+    unit_or_scaled,
+    unit_tol,
+)
+from .elementwise import control, segment_log, unit64
+
+SLERP = 0
+NLERP = 1
+SQUAD = 2
+STEP = 3
+
+KEY_CHUNK = 1024
+SAMPLE_CHUNK = 256
+_ZERO4 = (0.0, 0.0, 0.0, 0.0)
+
+
+@inline
+def _unit_row(keys, i):
+    """Key ``i`` as a unit quaternion (bit for bit when unit to rounding), and whether it
+    names a rotation."""
+    x, y, z, w = keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]
+    n2 = x * x + y * y + z * z + w * w
+    T = type(x)
+    s = T(1.0) / math.sqrt(n2) if abs(n2 - T(1.0)) > unit_tol(x) else T(1.0)
+    return (x * s, y * s, z * s, w * s), n2 > T(0.0) and n2 < T(math.inf)
+
+
+@scalar
+def _angle_sign(a, b):
+    """``(θ, sin θ, σ)`` of unit ``a`` and ``σ b`` with ``σ = ±1`` making ``a·σb ≥ 0``."""
+    p, q, _ = prep_pair(a, b)
+    th, st = pair_angle(p, q)
+    T = type(th)
+    sg = T(-1.0) if a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] < T(0.0) else T(1.0)
+    return th, st, sg
+
+
+@serial
+def _keys_pass(keys, offsets, track, codes, kq, seg, logs, lo, hi):
+    """Unit keys, and per segment i → i+1 (θ, sin θ, sign of key i+1) and, for squad
+    tracks, its log. Key i+1 is normalised again where it is needed: the same arithmetic,
+    so chunks need not wait for each other."""
+    bad = 0
+    for i in range(lo, hi):
+        a, ok = _unit_row(keys, i)
+        if not ok:
+            bad += 1
+        put4(kq, i, a)
+        tr = track[i]
+        if i == offsets[tr + 1] - 1:
+            continue
+        b, _ = _unit_row(keys, i + 1)
+        th, st, sg = _angle_sign(a, b)
+        seg[i, 0] = th
+        seg[i, 1] = st
+        seg[i, 2] = sg
+        if codes[tr] == SQUAD:
+            v = segment_log(unit64(a), unit64(b))
+            logs[i, 0] = v[0]
+            logs[i, 1] = v[1]
+            logs[i, 2] = v[2]
+    return bad
+
+
+@scalar
+def _control_at(kq, times, offsets, track, codes, logs, i):
+    """Squad control point of key ``i`` from the logs of the segments around it (the same
+    computation as :func:`quatkit._kernels.interp.squad_controls`); the key itself at
+    the ends of a track and on tracks of other methods."""
+    tr = track[i]
+    if codes[tr] != SQUAD or i == offsets[tr] or i == offsets[tr + 1] - 1:
+        return row4(kq, i)
+    dn = times[i] - times[i - 1]
+    dp = times[i + 1] - times[i]
+    s = control(
+        unit64(row4(kq, i)),
+        (logs[i, 0], logs[i, 1], logs[i, 2]),
+        (logs[i - 1, 0], logs[i - 1, 1], logs[i - 1, 2]),
+        dn / (2.0 * (dn + dp)),
+        dp / (2.0 * (dn + dp)),
+    )
+    T = type(kq[i, 0])
+    return (T(s[0]), T(s[1]), T(s[2]), T(s[3]))
+
+
+@serial
+def _controls_pass(kq, times, offsets, track, codes, logs, ctrl, seg, lo, hi):
+    """Control points, and for squad tracks the angles between consecutive ones (the
+    control point after the chunk is computed again, not waited for)."""
+    c = _control_at(kq, times, offsets, track, codes, logs, lo)
+    for i in range(lo, hi):
+        put4(ctrl, i, c)
+        tr = track[i]
+        if i == offsets[tr + 1] - 1:
+            if i + 1 < kq.shape[0]:
+                c = _control_at(kq, times, offsets, track, codes, logs, i + 1)
+            continue
+        nxt = _control_at(kq, times, offsets, track, codes, logs, i + 1)
+        if codes[tr] == SQUAD:
+            th, st, sg = _angle_sign(c, nxt)
+            seg[i, 3] = th
+            seg[i, 4] = st
+            seg[i, 5] = sg
+        c = nxt
+
+
+@batch
+def prepare(keys, times, offsets, track, codes, kq, ctrl, seg, logs):
+    """Unit keys, per-segment angles (and logs), squad control points and their angles;
+    returns the number of keys that are not rotations. Two parallel passes."""
+    n = keys.shape[0]
+    nc = (n + KEY_CHUNK - 1) // KEY_CHUNK
+    bad = 0
+    for c in prange(nc):
+        lo = c * KEY_CHUNK
+        bad += _keys_pass(keys, offsets, track, codes, kq, seg, logs, lo, min(n, lo + KEY_CHUNK))
+    for c in prange(nc):
+        lo = c * KEY_CHUNK
+        _controls_pass(
+            kq, times, offsets, track, codes, logs, ctrl, seg, lo, min(n, lo + KEY_CHUNK)
+        )
+    return bad
+
+
+@inline
+def _locate(times, o, nk, x, k):
+    """Index of the last key time ``≤ x`` in ``times[o:o+nk]`` (-1 before the first),
+    searched forward from a previous answer ``k`` (sorted samples cost O(1) each)."""
+    if k >= 0 and times[o + k] <= x:
+        for _ in range(8):
+            if k + 1 < nk and times[o + k + 1] <= x:
+                k += 1
+            else:
+                return k
+    lo = 0
+    hi = nk
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if times[o + mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1
+
+
+@scalar
+def _velocity(code, kq, ctrl, i, u, rate, world):
+    """Angular velocity (rad/s) of segment ``i`` at ``u``; ``rate = du/dt``."""
+    a = row4(kq, i)
+    b = row4(kq, i + 1)
+    if code == SLERP:
+        s, d = slerp_d(a, _ZERO4, b, _ZERO4, u, rate)
+    elif code == NLERP:
+        s, d = nlerp_d(a, b, u, rate)
+    elif code == SQUAD:
+        p, dp = slerp_d(a, _ZERO4, b, _ZERO4, u, rate)
+        r, dr = slerp_d(row4(ctrl, i), _ZERO4, row4(ctrl, i + 1), _ZERO4, u, rate)
+        s, d = slerp_d(p, dp, r, dr, 2.0 * u * (1.0 - u), (2.0 - 4.0 * u) * rate)
+    else:
+        return (0.0, 0.0, 0.0)
+    return rates(s, d, world)
+
+
+# Sampling works on chunks of one track's samples in two steps. First each sample is
+# located (scalar, branchy): held samples (before the first key, from the last key on,
+# 'step') are written at once, the others get their segment and u. Then each run of
+# samples in one segment is evaluated by a loop over u with the segment's keys, control
+# points and angles held in registers: straight-line code that LLVM vectorises, and
+# no per-sample copying of key data.
+
+
+@inline
+def _signed(a, i, s):
+    """Row ``i`` of ``a`` times ``s = ±1`` (of the same dtype)."""
+    return (s * a[i, 0], s * a[i, 1], s * a[i, 2], s * a[i, 3])
+
+
+@serial
+def _slerp_run(kq, seg, i, u, of):
+    a = row4(kq, i)
+    b = _signed(kq, i + 1, seg[i, 2])
+    th = seg[i, 0]
+    st = seg[i, 1]
+    for k in range(u.shape[0]):
+        w0, w1 = slerp_weights(th, st, u[k])
+        of[4 * k] = w0 * a[0] + w1 * b[0]
+        of[4 * k + 1] = w0 * a[1] + w1 * b[1]
+        of[4 * k + 2] = w0 * a[2] + w1 * b[2]
+        of[4 * k + 3] = w0 * a[3] + w1 * b[3]
+
+
+@serial
+def _nlerp_run(kq, seg, i, u, of):
+    a = row4(kq, i)
+    b = _signed(kq, i + 1, seg[i, 2])
+    for k in range(u.shape[0]):
+        uk = u[k]
+        r = unit_or_scaled(combine(type(uk)(1.0) - uk, a, uk, b))
+        of[4 * k] = r[0]
+        of[4 * k + 1] = r[1]
+        of[4 * k + 2] = r[2]
+        of[4 * k + 3] = r[3]
+
+
+@serial
+def _squad_run(kq, ctrl, seg, i, u, of):
+    """The outer slerp of squad takes quaternions unit to rounding, at 2u(1-u) in [0, 1/2]."""
+    a = row4(kq, i)
+    b = _signed(kq, i + 1, seg[i, 2])
+    ca = row4(ctrl, i)
+    cb = _signed(ctrl, i + 1, seg[i, 5])
+    th, st, ths, sts = seg[i, 0], seg[i, 1], seg[i, 3], seg[i, 4]
+    for k in range(u.shape[0]):
+        uk = u[k]
+        T = type(uk)
+        w0, w1 = slerp_weights(th, st, uk)
+        v0, v1 = slerp_weights(ths, sts, uk)
+        h = T(2.0) * uk * (T(1.0) - uk)
+        r = slerp_unit(combine(w0, a, w1, b), combine(v0, ca, v1, cb), h)
+        of[4 * k] = r[0]
+        of[4 * k + 1] = r[1]
+        of[4 * k + 2] = r[2]
+        of[4 * k + 3] = r[3]
+
+
+@serial
+def _sample_chunk(kq, times, offsets, codes, ctrl, seg, at, out, vel, world, tr, j0, j1):
+    """Samples ``j0:j1`` of track ``tr``."""
+    o = offsets[tr]
+    nk = offsets[tr + 1] - o
+    row = 0 if at.shape[0] == 1 else tr
+    code = codes[tr]
+    want_vel = vel.shape[0] > 0
+    first = times[o]
+    final = times[o + nk - 1]
+    m = j1 - j0
+    seg_of = np.empty(m, np.int64)  # segment of each sample, -1 when held
+    us = np.empty(m, kq.dtype)
+    of = out[tr].reshape(-1)[4 * j0 : 4 * j1]
+    bad = 0
+    outside = 0
+    k = -1
+    for j in range(m):
+        x = at[row, j0 + j]
+        if not (x - x == 0.0):
+            bad += 1
+            x = first
+        if x < first or x > final:
+            outside += 1
+        k = _locate(times, o, nk, x, k)
+        i = o + max(k, 0)
+        held = k < 0 or k == nk - 1 or code == STEP
+        seg_of[j] = -1 if held else i
+        span = 1.0 if held else times[i + 1] - times[i]
+        u = 0.0 if held else (x - times[i]) / span  # exactly 0 at a key time
+        us[j] = u
+        if held:
+            for c in range(4):
+                of[4 * j + c] = kq[i, c]
+        if want_vel:
+            w = (0.0, 0.0, 0.0)
+            if not held:
+                w = _velocity(code, kq, ctrl, i, u, 1.0 / span, world)
+            vel[tr, j0 + j, 0] = w[0]
+            vel[tr, j0 + j, 1] = w[1]
+            vel[tr, j0 + j, 2] = w[2]
+    j = 0
+    while j < m:
+        i = seg_of[j]
+        e = j + 1
+        while e < m and seg_of[e] == i:
+            e += 1
+        if i >= 0:
+            if code == SLERP:
+                _slerp_run(kq, seg, i, us[j:e], of[4 * j : 4 * e])
+            elif code == NLERP:
+                _nlerp_run(kq, seg, i, us[j:e], of[4 * j : 4 * e])
+            else:
+                _squad_run(kq, ctrl, seg, i, us[j:e], of[4 * j : 4 * e])
+        j = e
+    return bad, outside
+
+
+@batch
+def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
+    """``out[t, j]`` = track ``t`` at ``at[t or 0, j]``; ``vel`` the same for the angular
+    velocity when it has rows. Returns (non-finite sample times, samples outside their
+    track's key range)."""
+    nt = offsets.shape[0] - 1
+    ns = at.shape[1]
+    per = (ns + SAMPLE_CHUNK - 1) // SAMPLE_CHUNK
+    bad = 0
+    outside = 0
+    for w in prange(nt * per):
+        wi = np.int64(w)  # the parallel prange index is unsigned
+        tr = wi // per
+        j0 = (wi - tr * per) * SAMPLE_CHUNK
+        b, x = _sample_chunk(
+            kq,
+            times,
+            offsets,
+            codes,
+            ctrl,
+            seg,
+            at,
+            out,
+            vel,
+            world,
+            tr,
+            j0,
+            min(ns, j0 + SAMPLE_CHUNK),
+        )
+        bad += b
+        outside += x
+    return bad, outside

@@ -1,0 +1,273 @@
+"""Sampling many keyframe tracks at once, each with its own key times."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._dispatch import run
+from .._kernels.interpolate import tracks as _k
+from .._validate import (
+    F64,
+    as_float,
+    as_quat,
+    check_increasing,
+    common_dtype,
+    raise_nonfinite,
+    shape_text,
+)
+from .elementwise import COST_HEAVY
+
+__all__ = ["sample_tracks"]
+
+METHODS = {"slerp": _k.SLERP, "nlerp": _k.NLERP, "squad": _k.SQUAD, "step": _k.STEP}
+_FRAMES = (None, "world", "body")
+
+
+def _method_codes(method, n: int) -> np.ndarray:
+    names = ", ".join(repr(m) for m in METHODS)
+    if isinstance(method, str):
+        if method not in METHODS:
+            raise ValueError(f"Expected `method` to be one of {names}, got {method!r}.")
+        return np.full(n, METHODS[method], np.int64)
+    if not isinstance(method, Sequence):
+        raise TypeError(
+            f"Expected `method` to be a string or a sequence of strings, got "
+            f"{type(method).__name__}."
+        )
+    if len(method) != n:
+        raise ValueError(
+            f"Expected `method` to name one method per track ({n}), got {len(method)}."
+        )
+    codes = np.empty(n, np.int64)
+    for i, m in enumerate(method):
+        if not isinstance(m, str) or m not in METHODS:
+            raise ValueError(f"Expected `method[{i}]` to be one of {names}, got {m!r}.")
+        codes[i] = METHODS[m]
+    return codes
+
+
+def _pack(keys, times, offsets):
+    """Keys ``(N, 4)``, times ``(N,)`` float64 and offsets ``(T+1,)`` int64."""
+    if offsets is not None:
+        k = as_quat(keys, "keys")
+        if k.ndim != 2:
+            raise ValueError(
+                f"Expected packed `keys` to have shape (N, 4), got {shape_text(k.shape)}."
+            )
+        t = as_float(times, "times").astype(F64, copy=False)
+        if t.shape != k.shape[:1]:
+            raise ValueError(
+                f"Expected packed `times` to have shape ({k.shape[0]},) like `keys`, got "
+                f"{shape_text(t.shape)}."
+            )
+        off = np.asarray(offsets)
+        if off.dtype.kind not in "iu" or off.ndim != 1 or off.shape[0] < 1:
+            raise ValueError(
+                f"Expected `offsets` to be a 1-D integer array (T+1,), got dtype {off.dtype} "
+                f"and shape {shape_text(off.shape)}."
+            )
+        off = off.astype(np.int64)
+        if off[0] != 0 or off[-1] != k.shape[0] or (np.diff(off) < 0).any():
+            raise ValueError(
+                f"Expected `offsets` to rise from 0 to len(keys) = {k.shape[0]}, got "
+                f"{off[0]} ... {off[-1]}"
+                + (" (decreasing)" if (np.diff(off) < 0).any() else "")
+                + "."
+            )
+        return k, t, off
+    if isinstance(keys, np.ndarray) and keys.ndim == 3:
+        k = as_quat(keys, "keys")
+        nt, nk = k.shape[:2]
+        t = as_float(times, "times").astype(F64, copy=False)
+        if t.shape not in ((nk,), (nt, nk)):
+            raise ValueError(
+                f"Expected `times` to have shape ({nk},) or ({nt}, {nk}) for keys "
+                f"{shape_text(k.shape)}, got {shape_text(t.shape)}."
+            )
+        t = np.broadcast_to(t, (nt, nk)).reshape(-1)
+        return k.reshape(-1, 4), t, np.arange(nt + 1, dtype=np.int64) * nk
+    if not isinstance(keys, Sequence) or not isinstance(times, Sequence):
+        raise TypeError(
+            "Expected `keys` and `times` to be sequences of per-track arrays (or packed "
+            "arrays with `offsets`), got "
+            f"{type(keys).__name__} and {type(times).__name__}."
+        )
+    if len(keys) != len(times):
+        raise ValueError(
+            f"Expected as many key-time arrays as key arrays, got {len(times)} and {len(keys)}."
+        )
+    ks = [as_quat(q, f"keys[{i}]") for i, q in enumerate(keys)]
+    ts = [as_float(t, f"times[{i}]") for i, t in enumerate(times)]
+    for i, (q, t) in enumerate(zip(ks, ts, strict=True)):
+        if q.ndim != 2:
+            raise ValueError(
+                f"Expected `keys[{i}]` to have shape (K, 4), got {shape_text(q.shape)}."
+            )
+        if t.shape != q.shape[:1]:
+            raise ValueError(
+                f"Expected `times[{i}]` to have shape ({q.shape[0]},) like `keys[{i}]`, got "
+                f"{shape_text(t.shape)}."
+            )
+    dt = common_dtype(*ks) if ks else F64
+    off = np.zeros(len(ks) + 1, np.int64)
+    np.cumsum([q.shape[0] for q in ks], out=off[1:])
+    k = np.concatenate(ks).astype(dt, copy=False) if ks else np.empty((0, 4), dt)
+    t = np.concatenate(ts).astype(F64, copy=False) if ts else np.empty(0, F64)
+    return k, t, off
+
+
+def _track_of(off: np.ndarray, i) -> np.ndarray:
+    return np.searchsorted(off, i, side="right") - 1
+
+
+def _check_times(t: np.ndarray, off: np.ndarray) -> None:
+    counts = np.diff(off)
+    if (counts == 0).any():
+        raise ValueError(f"Track {int(np.argmax(counts == 0))} has no keys; every track needs one.")
+    check_increasing(t, "times", off)
+
+
+def _sample_times(at, nt: int) -> np.ndarray:
+    a = as_float(at, "at").astype(F64, copy=False)
+    if a.ndim == 1:
+        return a.reshape(1, -1)
+    if a.ndim == 2 and a.shape[0] == nt:
+        return a
+    raise ValueError(
+        f"Expected `at` to have shape (S,) or ({nt}, S) (one row per track), got "
+        f"{shape_text(a.shape)}."
+    )
+
+
+def sample_tracks(
+    keys,
+    times,
+    at,
+    method="slerp",
+    extrapolate: str = "clamp",
+    offsets=None,
+    velocity: str | None = None,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Sample T keyframe tracks, each with its own key times, in one batched call.
+
+    Parameters
+    ----------
+    keys : sequence of T array_like, shape (K_i, 4); or ndarray, shape (N, 4) or (T, K, 4)
+        Key rotations per track (lengths may differ). Packed ``(N, 4)`` with ``offsets``
+        (CSR style: track ``i`` is ``keys[offsets[i]:offsets[i+1]]``), or ``(T, K, 4)``
+        when every track has K keys.
+    times : sequence of T array_like, shape (K_i,); or ndarray, shape (N,), (K,) or (T, K)
+        Key times in the same layout as ``keys``; strictly increasing within each track.
+    at : array_like, shape (S,) or (T, S)
+        Sample times, shared by all tracks or one row per track (any order).
+    method : {'slerp', 'squad', 'nlerp', 'step'} or sequence of T of them
+        Interpolation between keys, for all tracks or per track. ``'step'`` holds each key
+        until the next. ``'squad'`` uses :func:`squad_controls` with the track's key times.
+    extrapolate : {'clamp', 'error'}
+        Sample times outside a track's keys hold the first/last key (as glTF does), or
+        are refused.
+    offsets : array_like of int, shape (T+1,), optional
+        Track boundaries of packed ``keys`` and ``times``.
+    velocity : {None, 'world', 'body'}
+        Also return the curve's angular velocity (rad/s) at the samples, in the world or
+        the body frame, computed analytically for every method. At a key time it is the
+        velocity of the segment that starts there; where a key is held (before the first
+        key, from the last key on, 'step') it is zero.
+
+    Returns
+    -------
+    q : ndarray, shape (T, S, 4)
+        In the precision of the keys.
+    omega : ndarray, shape (T, S, 3)
+        Only when ``velocity`` is given.
+
+    Notes
+    -----
+    A sample time equal to a key time returns that key exactly (bit for bit when the key
+    is unit to rounding; other keys are normalised). Signs need no care: each segment runs
+    from its first key to the second key or its negative, whichever is nearer, so a track
+    with some keys negated gives the same rotations. Tracks with one key are constant;
+    tracks without keys, NaN key times and times that do not increase are refused with
+    the track and key index.
+
+    Examples
+    --------
+    >>> import quatkit as qk
+    >>> k1 = qk.from_axis_angle([0, 0, 1], [0.0, np.pi / 2])        # 2 keys
+    >>> k2 = qk.from_axis_angle([1, 0, 0], [0.0, 1.0, 2.0])         # 3 keys
+    >>> q = sample_tracks([k1, k2], [[0.0, 1.0], [0.0, 0.5, 2.0]], [0.0, 0.5, 1.0])
+    >>> q.shape
+    (2, 3, 4)
+    >>> np.round(qk.angle(q[0]), 6)
+    array([0.      , 0.785398, 1.570796])
+    """
+    if extrapolate not in ("clamp", "error"):
+        raise ValueError(f"Expected `extrapolate` to be 'clamp' or 'error', got {extrapolate!r}.")
+    if velocity not in _FRAMES:
+        raise ValueError(f"Expected `velocity` to be None, 'world' or 'body', got {velocity!r}.")
+    k, t, off = _pack(keys, times, offsets)
+    nt = off.shape[0] - 1
+    codes = _method_codes(method, nt)
+    a = _sample_times(at, nt)
+    ns = a.shape[1]
+    dt = k.dtype
+    q = np.empty((nt, ns, 4), dt)
+    w = np.empty((nt, ns, 3) if velocity else (0, 0, 3), dt)
+    if nt == 0:
+        return (q, w) if velocity else q
+    _check_times(t, off)
+    n = k.shape[0]
+    kq = np.empty((n, 4), dt)
+    ctrl = np.empty((n, 4), dt)
+    seg = np.zeros((n, 6), dt)
+    logs = np.zeros((n, 3), F64)
+    track = np.repeat(np.arange(nt, dtype=np.int64), np.diff(off))
+    if run(_k.prepare, n, k, t, off, track, codes, kq, ctrl, seg, logs, cost=COST_HEAVY):
+        _raise_bad_keys(k, off)
+    if ns:
+        bad, outside = run(
+            _k.sample,
+            nt * ns,
+            kq,
+            t,
+            off,
+            codes,
+            ctrl,
+            seg,
+            a,
+            q,
+            w,
+            velocity == "world",
+            cost=COST_HEAVY,
+        )
+        if bad:
+            raise_nonfinite(a, "at", core=0)
+        if outside and extrapolate == "error":
+            _raise_outside(a, t, off)
+    return (q, w) if velocity else q
+
+
+def _raise_bad_keys(k: np.ndarray, off: np.ndarray) -> None:
+    with np.errstate(over="ignore", invalid="ignore"):
+        n2 = np.einsum("ij,ij->i", k.astype(F64), k.astype(F64))
+    bad = ~(np.isfinite(n2) & (n2 > 0))
+    i = int(np.argmax(bad))
+    tr = int(_track_of(off, i))
+    raise ValueError(
+        f"`keys` contains {int(bad.sum())} quaternion(s) that are zero or not finite (first "
+        f"in track {tr}, key index {i - off[tr]}); interpolation needs rotations."
+    )
+
+
+def _raise_outside(a: np.ndarray, t: np.ndarray, off: np.ndarray) -> None:
+    lo = t[off[:-1]][:, None]
+    hi = t[off[1:] - 1][:, None]
+    out = (a < lo) | (a > hi)
+    tr, j = np.argwhere(out)[0]
+    raise ValueError(
+        f"Sample time at[{j}] = {float(a[tr if a.shape[0] > 1 else 0, j])!r} is outside the "
+        f"keys of track {tr} ({float(lo[tr, 0])!r} to {float(hi[tr, 0])!r}) and "
+        "extrapolate='error'."
+    )

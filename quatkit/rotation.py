@@ -1,0 +1,385 @@
+"""Rotating vectors and converting between rotation representations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._dispatch import fast_pair, rows, run, run_binary, run_unary, stream
+from ._kernels import rotation as _k
+from ._validate import (
+    F32,
+    as_bool,
+    as_last,
+    as_matrix,
+    as_quat,
+    batch_shape,
+    common_dtype,
+    finish_out,
+    first_bad,
+    flat,
+    prepare_out,
+    raise_bad_quat,
+    raise_nonfinite,
+    raise_zero_length,
+)
+
+__all__ = [
+    "rotate",
+    "from_axis_angle",
+    "to_axis_angle",
+    "from_rotvec",
+    "to_rotvec",
+    "from_matrix",
+    "to_matrix",
+    "from_two_vectors",
+    "from_wxyz",
+    "to_wxyz",
+    "from_scipy",
+    "to_scipy",
+]
+
+_DEG = math.pi / 180.0
+# Below this many vectors a single quaternion goes through the paired kernel: building
+# its matrix first costs more than it saves.
+_ONE_MIN = 16
+
+
+def _deg(degrees) -> float:
+    return _DEG if as_bool(degrees, "degrees") else 1.0
+
+
+def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
+    """Rotate vectors: the vector part of ``q ⊗ (v, 0) ⊗ q⁻¹``.
+
+    Same as ``Rotation.from_quat(q).apply(v)``: a non-unit ``q`` rotates by ``q/‖q‖``
+    (no scaling).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Rotations (x, y, z, w).
+    v : array_like, shape (..., 3)
+        Vectors; the batch shapes of ``q`` and ``v`` broadcast. One quaternion with many
+        vectors is never copied per vector.
+    out : ndarray, optional
+        Result buffer of the broadcast shape ``(..., 3)``; may be ``v`` itself.
+    inverse : bool
+        Rotate by ``q⁻¹`` instead.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+
+    Examples
+    --------
+    >>> qz90 = [0.0, 0.0, np.sqrt(0.5), np.sqrt(0.5)]
+    >>> np.round(rotate(qz90, [1.0, 0, 0]), 12)
+    array([0., 1., 0.])
+    """
+    inverse = as_bool(inverse, "inverse")
+    # the cheap path for plain ndarrays (one quaternion with many vectors goes the
+    # matrix way)
+    if out is None:
+        fp = fast_pair(q, v, 4, 3, 3)
+        if fp is not None:
+            q2, v2, o, o2, n = fp
+            if n:
+                _rotate(q2, v2, o2, n, q2 is not q and n >= _ONE_MIN, inverse)
+            return o
+    qa = as_quat(q, "q")
+    va = as_last(v, 3, "v")
+    bshape = batch_shape((qa, 1, "q"), (va, 1, "v"))
+    dt = common_dtype(qa, va)
+    o, fo = prepare_out(out, bshape, (3,), dt, (qa, va))
+    n = o.size // 3
+    if n == 0:
+        return o
+    target = fo if fo is not None else np.empty((n, 3), dt)
+    one = qa.ndim == 1 and n >= _ONE_MIN
+    q2 = qa if one else flat(qa, bshape, dt)
+    _rotate(q2, flat(va, bshape, dt), target, n, one, inverse, qa, va)
+    return finish_out(o, fo, target)
+
+
+def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> None:
+    """Rotate the (n, 3) ``v`` into ``out``: by the single quaternion ``q`` (any shape
+    holding 4 values) through its matrix when ``one``, else pairwise (``q`` (n or 1, 4)).
+    Errors name indices in ``qr`` / ``vr`` (the caller's arrays) when given."""
+    qr = q if qr is None else qr
+    vr = v if vr is None else vr
+    if one:
+        m = _one_matrix(q, out.dtype)
+        if inverse:
+            m = m.T
+        z = _k.NO_SHIFT
+        if run(_k.rotate_one, n, m, z, z, False, v, out, stream(out, (v,))):
+            raise_nonfinite(vr, "v")
+        return
+    if rows(_k.rotate_paired, n, (q, v), out, -1.0 if inverse else 1.0):
+        raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
+        raise_nonfinite(vr, "v")
+
+
+def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
+    m = np.empty((1, 3, 3), dt)
+    if run(_k.to_matrix, 1, q.reshape(1, 4), m, None):
+        raise_bad_quat(q, "q")
+    return m[0]
+
+
+def from_axis_angle(axis, angle, degrees: bool = False) -> np.ndarray:
+    """Rotation by ``angle`` about ``axis`` (right-hand rule): ``(n̂ sin θ/2, cos θ/2)``.
+
+    Parameters
+    ----------
+    axis : array_like, shape (..., 3)
+        Axes, normalised here (a zero axis is refused).
+    angle : array_like, shape (...)
+        Angles, broadcast against the batch shape of ``axis``.
+    degrees : bool
+
+    Examples
+    --------
+    >>> np.round(from_axis_angle([0, 0, 1], 90, degrees=True), 6)
+    array([0.      , 0.      , 0.707107, 0.707107])
+    """
+
+    def report(ax, an):
+        raise_nonfinite(an, "angle", core=0)
+        raise_zero_length(ax, "axis", "axis/axes", "a rotation needs a direction")
+
+    return run_binary(
+        _k.from_axis_angle,
+        axis,
+        angle,
+        None,
+        ("axis", "angle"),
+        (3, 0),
+        (4,),
+        None,
+        (_deg(degrees),),
+        report,
+    )
+
+
+def to_axis_angle(q, degrees: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Unit axis ``(..., 3)`` and angle ``(...)`` in ``[0, π]`` of ``q/‖q‖``.
+
+    The identity has no axis; ``(1, 0, 0)`` is returned for it.
+
+    Examples
+    --------
+    >>> axis, ang = to_axis_angle([0.0, 0, 1, 0])
+    >>> axis, float(ang)
+    (array([0., 0., 1.]), 3.141592653589793)
+    """
+    qa = as_quat(q, "q")
+    scale = 1.0 / _deg(degrees)
+    bshape = qa.shape[:-1]
+    axis = np.empty(bshape + (3,), qa.dtype)
+    ang = np.empty(bshape, qa.dtype)
+    n = ang.size
+    if n:
+        if run(_k.to_axis_angle, n, qa.reshape(-1, 4), axis.reshape(-1, 3), ang.reshape(-1), scale):
+            raise_bad_quat(qa, "q")
+    return axis, (ang[()] if ang.ndim == 0 else ang)
+
+
+def from_rotvec(rotvec, degrees: bool = False) -> np.ndarray:
+    """Rotation from a rotation vector (axis × angle), as scipy's ``from_rotvec``.
+
+    Examples
+    --------
+    >>> np.round(from_rotvec([0, 0, np.pi]), 12)
+    array([0., 0., 1., 0.])
+    """
+    return run_unary(_k.from_rotvec, rotvec, None, "rotvec", 3, (4,), None, (_deg(degrees),))
+
+
+def to_rotvec(q, degrees: bool = False) -> np.ndarray:
+    """Rotation vector of ``q/‖q‖`` (angle in ``[0, π]``), as scipy's ``as_rotvec``.
+
+    Examples
+    --------
+    >>> np.round(to_rotvec([0.0, 0, 1, 0]), 12)
+    array([0.        , 0.        , 3.14159265])
+    """
+    return run_unary(_k.to_rotvec, q, None, "q", 4, (3,), "a rotation", (1.0 / _deg(degrees),))
+
+
+def to_matrix(q, out=None) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` of ``q/‖q‖``, as scipy's ``as_matrix``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Rotations (x, y, z, w).
+    out : ndarray, optional
+        Result buffer of shape ``(..., 3, 3)`` and ``q``'s dtype. Reusing one across calls
+        saves the cost of a fresh result's first touch, which for large batches is a
+        large part of the call: ``python benchmarks/bench_threshold.py --stream``.
+
+    Examples
+    --------
+    >>> np.round(to_matrix([0.0, 0, np.sqrt(0.5), np.sqrt(0.5)]), 12)
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    qa = as_quat(q, "q")
+    o, fo = prepare_out(out, qa.shape[:-1], (3, 3), qa.dtype, (qa,))
+    n = qa.size // 4
+    if n:
+        target = fo if fo is not None else np.empty((n, 3, 3), qa.dtype)
+        if run(_k.to_matrix, n, qa.reshape(-1, 4), target, stream(target, (qa,))):
+            raise_bad_quat(qa, "q")
+        finish_out(o, fo, target)
+    return o
+
+
+def from_matrix(matrix, assume_valid: bool = False) -> np.ndarray:
+    """Quaternions from rotation matrices ``(..., 3, 3)``, as scipy's ``from_matrix``.
+
+    A matrix that is not orthogonal (Gram matrix off the identity by more than 1e-12
+    for float64, 1e-6 for float32) is first replaced by the nearest rotation matrix in
+    the Frobenius norm (``U Vᵀ`` of its SVD, as scipy does). A determinant ≤ 0
+    (reflection or singular frame) is refused. ``assume_valid=True`` skips every check:
+    only for matrices known to be rotations.
+
+    Examples
+    --------
+    >>> np.round(from_matrix(np.diag([1.0, -1, -1])), 12)
+    array([1., 0., 0., 0.])
+    """
+    m = as_matrix(matrix, "matrix")
+    bshape = m.shape[:-2]
+    dt = m.dtype
+    o = np.empty(bshape + (4,), dt)
+    n = o.size // 4
+    if n == 0:
+        return o
+    m2 = m.reshape(-1, 3, 3)
+    o2 = o.reshape(-1, 4)
+    atol = 1e-6 if dt == F32 else 1e-12
+    if as_bool(assume_valid, "assume_valid"):
+        run(_k.from_matrix, n, m2, o2, np.empty(0, np.uint8), False, atol)
+        return o
+    flags = np.zeros(n, np.uint8)
+    if run(_k.from_matrix, n, m2, o2, flags, True, atol):
+        if (flags == 1).any():
+            raise_nonfinite(m, "matrix", core=2)
+        count, first = first_bad(flags.reshape(bshape) == 2)
+        if count:
+            raise ValueError(
+                f"Expected `matrix` to have a positive determinant (a right-handed "
+                f"rotation), got {count} matrix/matrices with determinant <= 0 "
+                f"(first at index {first})."
+            )
+        fix = np.flatnonzero(flags == 3)
+        u, _, vt = np.linalg.svd(m2[fix].astype(np.float64))
+        proj = (u @ vt).astype(dt)
+        sub = np.empty((len(fix), 4), dt)
+        run(_k.from_matrix, len(fix), proj, sub, np.empty(0, np.uint8), False, atol)
+        o2[fix] = sub
+    return o
+
+
+def from_two_vectors(u, v) -> np.ndarray:
+    """The minimal-arc rotation taking the direction of ``u`` to that of ``v``.
+
+    Batched over the broadcast leading axes. Antiparallel pairs get a 180° rotation
+    about an axis perpendicular to ``u``; zero-length vectors are refused.
+
+    Examples
+    --------
+    >>> q = from_two_vectors([1.0, 0, 0], [0.0, 2, 0])
+    >>> np.round(rotate(q, [1.0, 0, 0]), 12)
+    array([0., 1., 0.])
+    """
+
+    def report(ua, va):
+        raise_zero_length(ua, "u", "vector(s)", "a direction is needed")
+        raise_zero_length(va, "v", "vector(s)", "a direction is needed")
+
+    return run_binary(
+        _k.from_two_vectors, u, v, None, ("u", "v"), (3, 3), (4,), None, report=report
+    )
+
+
+def from_wxyz(q) -> np.ndarray:
+    """Reorder ``(w, x, y, z)`` input to quatkit's ``(x, y, z, w)``.
+
+    Examples
+    --------
+    >>> from_wxyz([1.0, 2, 3, 4])
+    array([2., 3., 4., 1.])
+    """
+    qa = as_last(q, 4, "q")
+    return np.concatenate((qa[..., 1:], qa[..., :1]), axis=-1)
+
+
+def to_wxyz(q) -> np.ndarray:
+    """Reorder quatkit's ``(x, y, z, w)`` to ``(w, x, y, z)``.
+
+    Examples
+    --------
+    >>> to_wxyz([2.0, 3, 4, 1])
+    array([1., 2., 3., 4.])
+    """
+    qa = as_quat(q, "q")
+    return np.concatenate((qa[..., 3:], qa[..., :3]), axis=-1)
+
+
+def from_scipy(rotation) -> np.ndarray:
+    """Quaternions ``(x, y, z, w)`` of a ``scipy.spatial.transform.Rotation``.
+
+    Examples
+    --------
+    >>> from scipy.spatial.transform import Rotation
+    >>> from_scipy(Rotation.identity())
+    array([0., 0., 0., 1.])
+    """
+    from scipy.spatial.transform import Rotation
+
+    if not isinstance(rotation, Rotation):
+        raise TypeError(
+            f"Expected `rotation` to be a scipy Rotation, got {type(rotation).__name__}."
+        )
+    return np.asarray(rotation.as_quat())
+
+
+def to_scipy(q):
+    """A ``scipy.spatial.transform.Rotation`` holding ``q`` (scipy normalises it).
+
+    Examples
+    --------
+    >>> to_scipy([0.0, 0, 0, 1]).as_rotvec()
+    array([0., 0., 0.])
+    """
+    from scipy.spatial.transform import Rotation
+
+    qa = as_quat(q, "q")
+    if qa.size:
+        _check_rotations(qa)
+    return Rotation.from_quat(qa)
+
+
+def _check_rotations(qa: np.ndarray) -> None:
+    n2 = np.einsum("...i,...i->...", qa, qa)
+    if not (np.isfinite(n2).all() and (n2 > 0).all()):
+        raise_bad_quat(qa, "q")
+
+
+def _warmup(dtype: np.dtype, n: int) -> None:
+    """Call every kernel-backed function here once (see :func:`quatkit.algebra._warmup`)."""
+    q = np.random.default_rng(0).standard_normal((n, 4)).astype(dtype)
+    v = np.ones((n, 3), dtype)
+    rotate(q, v)
+    rotate(q[0], v)
+    from_matrix(to_matrix(q))
+    from_rotvec(to_rotvec(q))
+    axis, ang = to_axis_angle(q)
+    from_axis_angle(axis, ang)
+    from_two_vectors(v, v[::-1].copy())

@@ -1,0 +1,304 @@
+"""sample_tracks: many keyframe tracks at once, each with its own key times. Parity with
+scipy's Slerp per track, one-sample-at-a-time references for every method, exact keys,
+signs, edge cases and every error."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation as R
+from scipy.spatial.transform import Slerp
+
+import quatkit as qk
+from quatkit._kernels.interpolate import tracks as _kt
+from tests import naive
+from tests.helpers import rand_quat, same_rotation, tol
+
+REFS = {
+    "slerp": naive.keyframe_slerp,
+    "nlerp": naive.keyframe_nlerp,
+    "squad": naive.keyframe_squad,
+    "step": naive.keyframe_step,
+}
+
+
+def ragged(n_tracks, seed=0, kmin=1, kmax=9, dtype=np.float64):
+    rng = np.random.default_rng(seed)
+    counts = rng.integers(kmin, kmax + 1, n_tracks)
+    keys = [qk.random(k, rng=rng, dtype=dtype) for k in counts]
+    times = [np.cumsum(rng.uniform(0.05, 1.0, k)) - 0.5 for k in counts]
+    return keys, times
+
+
+def test_slerp_matches_scipy_on_every_track():
+    keys, times = ragged(12, seed=1, kmin=2)
+    at = np.linspace(-1, 6, 301)
+    q = qk.sample_tracks(keys, times, at)
+    assert q.shape == (12, 301, 4)
+    for i in range(12):
+        ref = Slerp(times[i], R.from_quat(keys[i]))(np.clip(at, times[i][0], times[i][-1]))
+        same_rotation(q[i], ref.as_quat(), 1e-12)
+
+
+@pytest.mark.parametrize("method", list(REFS))
+def test_every_method_matches_its_reference(method, dtype):
+    keys, times = ragged(6, seed=2, dtype=dtype)
+    at = np.linspace(-1, 5, 41)
+    q = qk.sample_tracks(keys, times, at, method=method)
+    assert q.dtype == dtype
+    for i in range(6):
+        k = keys[i].astype(np.float64)
+        ref = [REFS[method](times[i], k, x) for x in at]
+        same_rotation(q[i], ref, tol(dtype, 10))
+
+
+def test_per_track_methods_and_per_track_sample_times():
+    keys, times = ragged(8, seed=3)
+    methods = [list(REFS)[i % 4] for i in range(8)]
+    at = np.sort(np.random.default_rng(4).uniform(-1, 5, (8, 17)), axis=1)
+    q = qk.sample_tracks(keys, times, at, method=methods)
+    for i in range(8):
+        ref = [REFS[methods[i]](times[i], keys[i], x) for x in at[i]]
+        same_rotation(q[i], ref, 1e-12)
+
+
+def test_squad_tracks_are_the_element_wise_squad_with_squad_controls():
+    keys, times = ragged(5, seed=21, kmin=3)
+    for k, t in zip(keys, times, strict=True):
+        at = np.linspace(t[0], t[-1], 50)[1:-1]
+        q = qk.sample_tracks([k], [t], at, method="squad")[0]
+        s = qk.squad_controls(k, t)
+        i = np.searchsorted(t, at, side="right") - 1
+        u = (at - t[i]) / (t[i + 1] - t[i])
+        np.testing.assert_allclose(q, qk.squad(k[i], k[i + 1], s[i], s[i + 1], u), atol=1e-15)
+
+
+def test_packed_and_uniform_layouts_give_the_same_samples():
+    keys, times = ragged(5, seed=5)
+    at = np.linspace(-1, 5, 23)
+    ref = qk.sample_tracks(keys, times, at, method="squad")
+    offsets = np.concatenate([[0], np.cumsum([len(k) for k in keys])])
+    packed = qk.sample_tracks(
+        np.concatenate(keys), np.concatenate(times), at, method="squad", offsets=offsets
+    )
+    np.testing.assert_array_equal(packed, ref)
+    k3 = rand_quat((4, 6), seed=6)
+    t3 = np.cumsum(np.random.default_rng(7).uniform(0.1, 1, (4, 6)), axis=1)
+    q3 = qk.sample_tracks(k3, t3, at)
+    np.testing.assert_array_equal(q3, qk.sample_tracks(list(k3), list(t3), at))
+    shared = qk.sample_tracks(k3, t3[0], at)  # (K,) times shared by all tracks
+    np.testing.assert_array_equal(shared, qk.sample_tracks(list(k3), [t3[0]] * 4, at))
+
+
+@pytest.mark.parametrize("method", list(REFS))
+def test_sample_at_a_key_time_is_that_key_exactly(method, dtype):
+    keys, times = ragged(7, seed=8, dtype=dtype)
+    for i in range(7):
+        q = qk.sample_tracks([keys[i]], [times[i]], times[i], method=method)
+        assert np.array_equal(q[0], keys[i])
+
+
+@pytest.mark.parametrize("method", list(REFS))
+def test_flipped_key_signs_give_the_same_rotations(method):
+    keys, times = ragged(6, seed=9, kmin=2)
+    rng = np.random.default_rng(10)
+    flipped = [k * np.where(rng.random((len(k), 1)) < 0.5, -1.0, 1.0) for k in keys]
+    at = np.linspace(-1, 5, 97)
+    same_rotation(
+        qk.sample_tracks(flipped, times, at, method=method),
+        qk.sample_tracks(keys, times, at, method=method),
+        1e-14,
+    )
+
+
+@pytest.mark.parametrize("method", list(REFS))
+def test_one_key_tracks_are_constant_and_clamping_holds_the_end_keys(method):
+    k = rand_quat((1, 4), seed=11)
+    q = qk.sample_tracks(list(k[:, :1]), [np.array([2.0])], [-5.0, 2.0, 7.0], method=method)
+    assert np.array_equal(q[0], np.repeat(k[0, :1], 3, axis=0))
+    t = np.array([0.0, 1.0, 1.5, 3.0])
+    q = qk.sample_tracks([k[0]], [t], [-10.0, -0.1, 3.0, 3.1, 100.0], method=method)
+    assert np.array_equal(q[0], k[0][[0, 0, 3, 3, 3]])
+
+
+def test_edge_cases_two_identical_and_opposite_keys():
+    q0 = rand_quat((), seed=12)
+    half_turn = qk.multiply(q0, qk.from_axis_angle([0, 0, 1], np.pi))  # q0·q1 = 0
+    keys = [np.stack([q0, q0]), np.stack([q0, -q0]), np.stack([q0, half_turn])]
+    t = [np.array([0.0, 1.0])] * 3
+    for method in REFS:
+        q = qk.sample_tracks(keys, t, np.linspace(0, 1, 9), method=method)
+        assert np.isfinite(q).all()
+        same_rotation(q[0], np.repeat(q0[None], 9, 0), 1e-15)
+        same_rotation(q[1], np.repeat(q0[None], 9, 0), 1e-15)
+        np.testing.assert_allclose(qk.norm(q), 1, atol=4e-16)
+    q = qk.sample_tracks(keys[2:], t[:1], np.linspace(0, 1, 9))
+    np.testing.assert_allclose(qk.angle_between(q[0], q0), np.linspace(0, np.pi, 9), atol=1e-14)
+
+
+def test_unsorted_sample_times():
+    keys, times = ragged(4, seed=13, kmin=2)
+    at = np.random.default_rng(14).uniform(-1, 5, 200)
+    order = np.argsort(at)
+    for method in REFS:
+        a = qk.sample_tracks(keys, times, at, method=method)
+        b = qk.sample_tracks(keys, times, at[order], method=method)
+        np.testing.assert_array_equal(a[:, order], b)
+
+
+def test_many_tracks_and_samples_use_the_parallel_kernel():
+    keys, times = ragged(60, seed=15, kmin=2, kmax=40)
+    at = np.linspace(-1, 25, 600)  # 36000 samples
+    q = qk.sample_tracks(keys, times, at, method="squad")
+    for i in (0, 17, 59):
+        ref = [naive.keyframe_squad(times[i], keys[i], x) for x in at[::25]]
+        same_rotation(q[i, ::25], ref, 1e-12)
+
+
+def test_float32_within_1e6_of_float64():
+    keys, times = ragged(10, seed=16, kmin=2)
+    at = np.linspace(-1, 5, 77)
+    for method in REFS:
+        q64 = qk.sample_tracks(keys, times, at, method=method)
+        q32 = qk.sample_tracks([k.astype(np.float32) for k in keys], times, at, method=method)
+        assert q32.dtype == np.float32
+        same_rotation(q32, q64, 1e-6)
+
+
+def test_non_unit_keys_are_normalised():
+    keys, times = ragged(4, seed=17, kmin=2)
+    scaled = [k * np.random.default_rng(18).uniform(0.5, 3, (len(k), 1)) for k in keys]
+    at = np.linspace(-1, 5, 31)
+    for method in REFS:
+        np.testing.assert_allclose(
+            qk.sample_tracks(scaled, times, at, method=method),
+            qk.sample_tracks(keys, times, at, method=method),
+            atol=1e-15,
+        )
+
+
+def test_one_batched_kernel_call(monkeypatch):
+    calls = []
+    real = _kt.sample
+
+    class Counting:  # the kernel as the dispatch layer sees it, counting variant look-ups
+        flat = None
+
+        @property
+        def serial(self):
+            calls.append("serial")
+            return real.serial
+
+        @property
+        def parallel(self):
+            calls.append("parallel")
+            return real.parallel
+
+    monkeypatch.setattr(_kt, "sample", Counting())
+    keys, times = ragged(50, seed=19)
+    qk.sample_tracks(keys, times, np.linspace(0, 3, 40), method=["slerp", "squad"] * 25)
+    assert len(calls) == 1  # one kernel call for all 50 tracks
+
+
+def test_errors():
+    keys, times = ragged(3, seed=20, kmin=3)
+    at = np.linspace(0, 1, 5)
+    with pytest.raises(ValueError, match=r"Track 1 has no keys; every track needs one\."):
+        qk.sample_tracks(
+            [keys[0], np.empty((0, 4)), keys[2]], [times[0], np.empty(0), times[2]], at
+        )
+    bad = [t.copy() for t in times]
+    bad[2][1] = np.nan
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `times` \(track 2\) to be finite, got times\[1\] = nan\.",
+    ):
+        qk.sample_tracks(keys, bad, at)
+    bad[2][1] = bad[2][0]
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `times` \(track 2\) to be strictly "
+        r"increasing, got times\[1\] = .* after times\[0\] = .*\.",
+    ):
+        qk.sample_tracks(keys, bad, at)
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `method` to be one of 'slerp', 'nlerp', "
+        r"'squad', 'step', got 'cubic'\.",
+    ):
+        qk.sample_tracks(keys, times, at, method="cubic")
+    with pytest.raises(ValueError, match=r"Expected `method\[1\]` to be one of"):
+        qk.sample_tracks(keys, times, at, method=["slerp", "linear", "step"])
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `method` to name one method per track \(3\), "
+        r"got 2\.",
+    ):
+        qk.sample_tracks(keys, times, at, method=["slerp", "step"])
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `extrapolate` to be 'clamp' or 'error', got "
+        r"'wrap'\.",
+    ):
+        qk.sample_tracks(keys, times, at, extrapolate="wrap")
+    with pytest.raises(ValueError, match=r"Expected `velocity` to be None, 'world' or 'body'"):
+        qk.sample_tracks(keys, times, at, velocity="local")
+    lo = max(t[0] for t in times)
+    with pytest.raises(
+        ValueError,
+        match=r"Sample time at\[0\] = .* is outside the keys of "
+        r"track \d \(.* to .*\) and extrapolate='error'\.",
+    ):
+        qk.sample_tracks(keys, times, [lo - 10.0, lo], extrapolate="error")
+    inside = qk.sample_tracks(keys, times, [lo], extrapolate="error")
+    assert inside.shape == (3, 1, 4)
+    with pytest.raises(
+        ValueError,
+        match=r"`at` contains 1 element\(s\) with NaN or infinite "
+        r"values \(first at index \(0, 2\)\)\.",
+    ):
+        qk.sample_tracks(keys, times, [0.0, 0.5, np.nan])
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `at` to have shape \(S,\) or \(3, S\) \(one "
+        r"row per track\), got \(2, 5\)\.",
+    ):
+        qk.sample_tracks(keys, times, np.zeros((2, 5)))
+    with pytest.raises(
+        ValueError, match=r"Expected `keys\[1\]` to have shape \(K, 4\), got \(4,\)"
+    ):
+        qk.sample_tracks([keys[0], keys[1][0]], times[:2], at)
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `times\[0\]` to have shape \(\d+,\) like "
+        r"`keys\[0\]`, got \(2,\)\.",
+    ):
+        qk.sample_tracks(keys, [times[0][:2], times[1], times[2]], at)
+    with pytest.raises(
+        ValueError,
+        match=r"Expected `keys\[0\]` to have shape \(\.\.\., 4\), got "
+        r"\(3, 3\)\.",
+    ):
+        qk.sample_tracks([np.ones((3, 3))], [np.arange(3.0)], at)
+    with pytest.raises(
+        ValueError,
+        match=r"Expected as many key-time arrays as key arrays, got 2 "
+        r"and 3\.",
+    ):
+        qk.sample_tracks(keys, times[:2], at)
+    zero = [k.copy() for k in keys]
+    zero[1][2] = 0
+    with pytest.raises(
+        ValueError,
+        match=r"`keys` contains 1 quaternion\(s\) that are zero or not "
+        r"finite \(first in track 1, key index 2\); interpolation needs rotations\.",
+    ):
+        qk.sample_tracks(zero, times, at)
+    packed = np.concatenate(keys)
+    ptimes = np.concatenate(times)
+    with pytest.raises(ValueError, match=r"Expected `offsets` to rise from 0 to len\(keys\)"):
+        qk.sample_tracks(packed, ptimes, at, offsets=[0, 3, 5])
+    with pytest.raises(ValueError, match=r"Expected `offsets` to be a 1-D integer array"):
+        qk.sample_tracks(packed, ptimes, at, offsets=[0.0, 3.0])
+    with pytest.raises(ValueError, match=r"Expected packed `times` to have shape"):
+        qk.sample_tracks(packed, ptimes[:-1], at, offsets=[0, len(packed)])
+    with pytest.raises(TypeError, match=r"Expected `keys` and `times` to be sequences"):
+        qk.sample_tracks(packed, ptimes, at)
