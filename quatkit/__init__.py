@@ -7,44 +7,49 @@ and cached; ``import quatkit`` compiles nothing.
 
 from __future__ import annotations
 
-from ._algebra import angle as angle
-from ._algebra import angle_between as angle_between
-from ._algebra import canonical as canonical
-from ._algebra import conjugate as conjugate
-from ._algebra import dot as dot
-from ._algebra import exp as exp
-from ._algebra import identity as identity
-from ._algebra import inverse as inverse
-from ._algebra import is_unit as is_unit
-from ._algebra import log as log
-from ._algebra import multiply as multiply
-from ._algebra import norm as norm
-from ._algebra import normalize as normalize
-from ._algebra import power as power
-from ._algebra import random as random
-from ._euler import GimbalLockWarning as GimbalLockWarning
-from ._euler import from_euler as from_euler
-from ._euler import to_euler as to_euler
-from ._rotation import from_axis_angle as from_axis_angle
-from ._rotation import from_matrix as from_matrix
-from ._rotation import from_rotvec as from_rotvec
-from ._rotation import from_scipy as from_scipy
-from ._rotation import from_two_vectors as from_two_vectors
-from ._rotation import from_wxyz as from_wxyz
-from ._rotation import rotate as rotate
-from ._rotation import to_axis_angle as to_axis_angle
-from ._rotation import to_matrix as to_matrix
-from ._rotation import to_rotvec as to_rotvec
-from ._rotation import to_scipy as to_scipy
-from ._rotation import to_wxyz as to_wxyz
-from .interpolate import angular_velocity as angular_velocity
-from .interpolate import integrate as integrate
-from .interpolate import nlerp as nlerp
-from .interpolate import sample_tracks as sample_tracks
-from .interpolate import slerp as slerp
-from .interpolate import squad as squad
-from .interpolate import squad_controls as squad_controls
-from .interpolate import unflip as unflip
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names as static tools see them; at run time they load on first use
+    from ._algebra import angle as angle
+    from ._algebra import angle_between as angle_between
+    from ._algebra import canonical as canonical
+    from ._algebra import conjugate as conjugate
+    from ._algebra import dot as dot
+    from ._algebra import exp as exp
+    from ._algebra import identity as identity
+    from ._algebra import inverse as inverse
+    from ._algebra import is_unit as is_unit
+    from ._algebra import log as log
+    from ._algebra import multiply as multiply
+    from ._algebra import norm as norm
+    from ._algebra import normalize as normalize
+    from ._algebra import power as power
+    from ._algebra import random as random
+    from ._euler import GimbalLockWarning as GimbalLockWarning
+    from ._euler import from_euler as from_euler
+    from ._euler import to_euler as to_euler
+    from ._rotation import from_axis_angle as from_axis_angle
+    from ._rotation import from_matrix as from_matrix
+    from ._rotation import from_rotvec as from_rotvec
+    from ._rotation import from_scipy as from_scipy
+    from ._rotation import from_two_vectors as from_two_vectors
+    from ._rotation import from_wxyz as from_wxyz
+    from ._rotation import rotate as rotate
+    from ._rotation import to_axis_angle as to_axis_angle
+    from ._rotation import to_matrix as to_matrix
+    from ._rotation import to_rotvec as to_rotvec
+    from ._rotation import to_scipy as to_scipy
+    from ._rotation import to_wxyz as to_wxyz
+    from .interpolate import angular_velocity as angular_velocity
+    from .interpolate import integrate as integrate
+    from .interpolate import nlerp as nlerp
+    from .interpolate import sample_tracks as sample_tracks
+    from .interpolate import slerp as slerp
+    from .interpolate import squad as squad
+    from .interpolate import squad_controls as squad_controls
+    from .interpolate import unflip as unflip
+
 
 __version__ = "0.1.0"
 
@@ -91,3 +96,42 @@ __all__ = [
     "angular_velocity",
     "integrate",
 ]
+
+# ``import quatkit`` loads neither NumPy nor numba: the command line (``quatkit --help``)
+# and code that only needs a sub-package start fast. Each public name is imported from its
+# module on first access (PEP 562) and then kept in this module's namespace.
+_LAZY_FROM = {
+    "._algebra": (
+        "angle", "angle_between", "canonical", "conjugate", "dot", "exp", "identity",
+        "inverse", "is_unit", "log", "multiply", "norm", "normalize", "power", "random",
+    ),
+    "._euler": ("GimbalLockWarning", "from_euler", "to_euler"),
+    "._rotation": (
+        "from_axis_angle", "from_matrix", "from_rotvec", "from_scipy", "from_two_vectors",
+        "from_wxyz", "rotate", "to_axis_angle", "to_matrix", "to_rotvec", "to_scipy", "to_wxyz",
+    ),
+    ".interpolate": (
+        "angular_velocity", "integrate", "nlerp", "sample_tracks", "slerp", "squad",
+        "squad_controls", "unflip",
+    ),
+}  # fmt: skip
+_LAZY = {name: mod for mod, names in _LAZY_FROM.items() for name in names}
+# sub-packages reachable as attributes (``quatkit.animation.bake``) without an import
+_SUBMODULES = frozenset(
+    ("interpolate", "animation", "pointcloud", "bench", "dask", "kernels", "cli")
+)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__) | _SUBMODULES)

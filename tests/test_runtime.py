@@ -30,6 +30,7 @@ def best_import_time(module, runs=3):
 def test_import_compiles_nothing():
     out = run_py(
         "import quatkit, sys\n"
+        "[getattr(quatkit, name) for name in quatkit.__all__]  # load every public module\n"
         "from quatkit._kernels import _jit\n"
         "loaded = sum(len(d.overloads) for _, d in _jit.REGISTRY)\n"
         "print(_jit.compiled_signatures(), loaded, len(_jit.REGISTRY) > 20)\n"
