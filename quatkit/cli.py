@@ -36,14 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"quatkit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for modname in dict.fromkeys(COMMANDS.values()):  # each module once, in order
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError as exc:
-            if exc.name and exc.name.startswith("quatkit"):
-                continue  # sub-command not part of this build
-            raise
-        mod.register(sub)
+    # Each module once, in order. The modules declare their arguments without importing
+    # NumPy or numba (those load in ``run``), so every ``--help`` answers at once; a module
+    # that fails to import is an error, never a silently missing sub-command.
+    for modname in dict.fromkeys(COMMANDS.values()):
+        importlib.import_module(modname).register(sub)
     return parser
 
 

@@ -12,26 +12,30 @@ from __future__ import annotations
 
 import os
 
-from ._io import ClipFileError as ClipFileError
-from .bake import bake as bake
-from .bake import bake_clip as bake_clip
-from .bake import bake_translations as bake_translations
-from .bake import frame_times as frame_times
-from .bake import resample as resample
-from .bvh import read_bvh as read_bvh
-from .bvh import write_bvh as write_bvh
-from .clip import Clip as Clip
-from .clip import Joint as Joint
-from .clip import Track as Track
-from .clip import TranslationTrack as TranslationTrack
-from .csvio import read_csv as read_csv
-from .csvio import write_csv as write_csv
-from .gltf import read_gltf as read_gltf
-from .gltf import write_gltf as write_gltf
-from .jsonio import read_json as read_json
-from .jsonio import write_json as write_json
-from .npzio import read_npz as read_npz
-from .npzio import write_npz as write_npz
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # at run time each name loads on first use (``__getattr__`` below)
+    from ._io import ClipFileError as ClipFileError
+    from .bake import bake as bake
+    from .bake import bake_clip as bake_clip
+    from .bake import bake_translations as bake_translations
+    from .bake import frame_times as frame_times
+    from .bake import resample as resample
+    from .bvh import read_bvh as read_bvh
+    from .bvh import write_bvh as write_bvh
+    from .clip import Clip as Clip
+    from .clip import Joint as Joint
+    from .clip import Track as Track
+    from .clip import TranslationTrack as TranslationTrack
+    from .csvio import read_csv as read_csv
+    from .csvio import write_csv as write_csv
+    from .gltf import read_gltf as read_gltf
+    from .gltf import write_gltf as write_gltf
+    from .jsonio import read_json as read_json
+    from .jsonio import write_json as write_json
+    from .npzio import read_npz as read_npz
+    from .npzio import write_npz as write_npz
 
 __all__ = [
     "Clip",
@@ -108,11 +112,14 @@ def load(path, format: str | None = None, method: str = "slerp") -> Clip:
     Examples
     --------
     >>> import tempfile
+    >>> from quatkit.animation import Clip, Track
     >>> p = os.path.join(tempfile.mkdtemp(), "c.json")
     >>> save(p, Clip([Track("a", [0, 1], [[0, 0, 0, 1], [0, 0, 1, 0]])]))
     >>> load(p).names
     ['a']
     """
+    from . import read_bvh, read_csv, read_gltf, read_json, read_npz
+
     fmt = infer_format(path, format)
     if fmt == "json":
         return read_json(path)
@@ -131,6 +138,8 @@ def save(path, clip: Clip, format: str | None = None, fps=None) -> None:
     ``fps`` is used by BVH, which stores evenly spaced frames (needed unless the clip's
     tracks already share such frame times).
     """
+    from . import Clip, write_bvh, write_csv, write_gltf, write_json, write_npz
+
     if not isinstance(clip, Clip):
         raise TypeError(f"Expected `clip` to be a Clip, got {type(clip).__name__}.")
     fmt = infer_format(path, format)
@@ -144,3 +153,41 @@ def save(path, clip: Clip, format: str | None = None, fps=None) -> None:
         write_gltf(path, clip, binary=fmt == "glb")
     else:
         write_npz(path, clip)
+
+
+# Importing the package (``quatkit bake --help`` does) loads neither NumPy nor numba;
+# each public name is imported from its module on first access.
+_LAZY = {
+    "ClipFileError": "._io",
+    "bake": ".bake",
+    "bake_clip": ".bake",
+    "bake_translations": ".bake",
+    "frame_times": ".bake",
+    "resample": ".bake",
+    "read_bvh": ".bvh",
+    "write_bvh": ".bvh",
+    "Clip": ".clip",
+    "Joint": ".clip",
+    "Track": ".clip",
+    "TranslationTrack": ".clip",
+    "read_csv": ".csvio",
+    "write_csv": ".csvio",
+    "read_gltf": ".gltf",
+    "write_gltf": ".gltf",
+    "read_json": ".jsonio",
+    "write_json": ".jsonio",
+    "read_npz": ".npzio",
+    "write_npz": ".npzio",
+}
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

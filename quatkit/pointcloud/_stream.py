@@ -11,9 +11,9 @@ import numpy as np
 
 from ._base import F64
 from ._files import Progress, atomic_output, check_paths, format_of
+from ._options import PLY_FORMATS
 from ._transform import DEFAULT_CHUNK, CentroidSum, make_plan
 
-PLY_FORMATS = ("ascii", "binary_little_endian", "binary_big_endian")
 # While one thread writes a chunk, the kernel transforms the next. On two cores the
 # serial kernel is faster there than the threaded one (the writer needs a core of its
 # own: measured with benchmarks/bench_pointcloud.py); with four or more cores there is

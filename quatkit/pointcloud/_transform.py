@@ -16,6 +16,7 @@ import numpy as np
 from .._kernels import rotation as _k
 from .._kernels._store import stream_flag
 from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, shape_text
+from ._options import DEFAULT_CHUNK
 
 __all__ = [
     "Plan",
@@ -26,10 +27,6 @@ __all__ = [
     "CentroidSum",
     "DEFAULT_CHUNK",
 ]
-
-# Points per chunk when streaming: 24 MiB of float64 coordinates, large enough for the
-# parallel kernel and sequential I/O to run at full speed, small next to any RAM.
-DEFAULT_CHUNK = 1 << 20
 
 # The centroid is summed in blocks of this many points, aligned to the point index, so
 # its bits do not depend on the chunk size nor on the order blocks are visited in.

@@ -6,11 +6,8 @@ import re
 import sys
 import types
 
-import numpy as np
-
 from ..cli import CLIError
-from ._stream import PLY_FORMATS
-from ._transform import DEFAULT_CHUNK
+from ._options import DEFAULT_CHUNK, PLY_FORMATS
 
 DESCRIPTION = """\
 Rotate (and optionally translate) every point of a point-cloud file, in chunks, so files
@@ -94,6 +91,8 @@ def register(sub) -> None:
 
 
 def _floats(text: str, n: int, flag: str, names: str) -> np.ndarray:
+    import numpy as np
+
     parts = text.split(",")
     try:
         vals = [float(x) for x in parts]
@@ -105,6 +104,8 @@ def _floats(text: str, n: int, flag: str, names: str) -> np.ndarray:
 
 
 def _load_matrix(path: str) -> np.ndarray:
+    import numpy as np
+
     try:
         if path.lower().endswith(".npy"):
             m = np.load(path, allow_pickle=False)
@@ -121,6 +122,8 @@ def _load_matrix(path: str) -> np.ndarray:
 
 def rotation_from_args(args) -> np.ndarray:
     """The quaternion (x, y, z, w) named by exactly one rotation flag."""
+    import numpy as np
+
     import quatkit as qk
 
     if args.degrees and (args.quat_xyzw or args.quat_wxyz or args.matrix):
