@@ -74,11 +74,10 @@ def register(subparsers) -> None:
 
 
 def _settings(args):
-    from .ops import LIBS, core_ops, has_interpolation
+    from .ops import INTERP_OPS, LIBS, core_ops
     from .runner import Settings
 
-    all_ops = core_ops() + (["slerp", "sample_slerp", "sample_squad"]
-                            if has_interpolation() else [])
+    all_ops = core_ops() + list(INTERP_OPS)
     if args.ops:
         ops = _list(args.ops)
         unknown = [o for o in ops if o not in all_ops]

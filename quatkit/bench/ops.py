@@ -109,7 +109,7 @@ def _make(name: str):
 # ---------------------------------------------------------------- quatkit and scipy
 
 
-def _quatkit_impls(has_interp: bool) -> dict[str, Impl]:
+def _quatkit_impls() -> dict[str, Impl]:
     import quatkit as qk
 
     out = {
@@ -124,12 +124,9 @@ def _quatkit_impls(has_interp: bool) -> dict[str, Impl]:
         "to_rotvec": Impl(qk.to_rotvec),
         "from_rotvec": Impl(qk.from_rotvec),
     }
-    if has_interp:
-        from quatkit import interpolate as qi
-
-        out["slerp"] = Impl(qi.slerp)
-        out["sample_slerp"] = Impl(lambda k, t, a: qi.sample_tracks(k, t, a, method="slerp"))
-        out["sample_squad"] = Impl(lambda k, t, a: qi.sample_tracks(k, t, a, method="squad"))
+    out["slerp"] = Impl(qk.slerp)
+    out["sample_slerp"] = Impl(lambda k, t, a: qk.sample_tracks(k, t, a, method="slerp"))
+    out["sample_squad"] = Impl(lambda k, t, a: qk.sample_tracks(k, t, a, method="squad"))
     return out
 
 
@@ -177,12 +174,11 @@ def _scipy_impls() -> dict[str, Impl]:
         ),
         "sample_slerp": Impl(_scipy_sample_slerp, prepare=_scipy_tracks, note="Slerp per track"),
     }
-    if has_interpolation():
-        from .squad_ref import scipy_sample_squad
+    from .squad_ref import scipy_sample_squad
 
-        out["sample_squad"] = Impl(
-            scipy_sample_squad, prepare=_scipy_tracks, note="article's formula on Rotation"
-        )
+    out["sample_squad"] = Impl(
+        scipy_sample_squad, prepare=_scipy_tracks, note="article's formula on Rotation"
+    )
     return out
 
 
@@ -191,7 +187,7 @@ def _scipy_quat(r) -> np.ndarray:
 
 
 def core_ops() -> list[str]:
-    """Names of the ops that exist whether or not interpolation is installed."""
+    """Names of the ops outside interpolation (those are :data:`INTERP_OPS`)."""
     return [
         "rotate", "rotate_one", "multiply", "normalize", "to_matrix", "from_matrix",
         "from_euler", "to_euler", "to_rotvec", "from_rotvec",
@@ -217,24 +213,15 @@ _SPECS = {
 INTERP_OPS = ("slerp", "sample_slerp", "sample_squad")
 
 
-def has_interpolation() -> bool:
-    return importlib.util.find_spec("quatkit.interpolate") is not None
-
-
 def registry(libs=LIBS) -> tuple[dict[str, Op], list[str]]:
     """All ops with the implementations of the installed ``libs``, and notes on what was
-    left out (a library not installed, interpolation not yet part of quatkit)."""
+    left out (a library not installed)."""
     notes = []
-    has_interp = has_interpolation()
-    if not has_interp:
-        notes.append("interpolation ops skipped: quatkit.interpolate is not available")
     ops: dict[str, Op] = {}
     for name, (title, io, cmp, mem, total) in _SPECS.items():
-        if name in INTERP_OPS and not has_interp:
-            continue
         elements = data_elements if name.startswith("sample_") else _same
         ops[name] = Op(name, title, _make(name), io, cmp, mem, total, elements=elements)
-    tables = {"quatkit": lambda: _quatkit_impls(has_interp), "scipy": _scipy_impls}
+    tables = {"quatkit": _quatkit_impls, "scipy": _scipy_impls}
     from . import peers
 
     tables.update(peers.TABLES)
