@@ -8,16 +8,13 @@ import platform
 import sys
 import time
 
-import numpy as np
-
-# Modules that may provide ``_warmup(dtype, n)``: each compiles its kernels for one dtype
-# and one batch size (the serial variant below the parallel threshold, the parallel one
-# at it). Missing modules are skipped.
+# Modules that provide ``_warmup(dtype, n)``: each compiles its kernels for one dtype and
+# one batch size (the serial variant below the parallel threshold, the parallel one at
+# it). NumPy and numba load only when a command runs, so ``--help`` stays fast.
 WARMUP_MODULES = (
     "quatkit._warmup_core",
     "quatkit.interpolate",
     "quatkit.pointcloud",
-    "quatkit.animation",
 )
 
 OPTIONAL = ("quaternion", "quaternionic", "rowan", "dask", "distributed", "laspy", "matplotlib")
@@ -37,6 +34,7 @@ def cache_location() -> str:
 
 def threading_info() -> tuple[str, int]:
     import numba
+    import numpy as np
 
     from ._kernels import algebra
 
@@ -49,6 +47,7 @@ def threading_info() -> tuple[str, int]:
 def info_lines() -> list[tuple[str, str]]:
     import llvmlite
     import numba
+    import numpy as np
     import scipy
 
     from . import __version__
@@ -86,34 +85,33 @@ def run_info(args) -> int:
     return 0
 
 
-def warmup(verbose: bool = False) -> tuple[int, float]:
+def warmup(verbose: bool = False) -> tuple[int, int, float]:
     """Compile (and cache) every kernel for float32 and float64; returns
-    ``(signatures compiled in this process, seconds)``."""
+    ``(specialisations compiled, specialisations loaded from the cache, seconds)`` of this
+    process (with a warm cache: none compiled)."""
     from ._kernels import _jit, _store
 
     t0 = time.perf_counter()
-    before = _jit.compiled_signatures()
-    limit = _store.STREAM_BYTES
+    compiled0, loaded0 = _jit.cache_counts()
+    limit, near = _store.STREAM_BYTES, _store._ALIAS_NEAR
     try:
-        # a second round with every output "large": the kernels that can write with
-        # non-temporal stores compile that specialisation too
-        for stream_bytes in (limit, 0):
-            _store.STREAM_BYTES = stream_bytes
+        # a second round with every output "large" and the 4K-aliasing exception off (it
+        # depends on where the allocator put the arrays): the kernels that can write with
+        # non-temporal stores compile that specialisation too, in every process
+        for stream_bytes, alias_near in ((limit, near), (0, 0)):
+            _store.STREAM_BYTES, _store._ALIAS_NEAR = stream_bytes, alias_near
             _warmup_modules(_jit.PARALLEL_THRESHOLD, verbose and stream_bytes == limit)
     finally:
-        _store.STREAM_BYTES = limit
-    return _jit.compiled_signatures() - before, time.perf_counter() - t0
+        _store.STREAM_BYTES, _store._ALIAS_NEAR = limit, near
+    compiled, loaded = _jit.cache_counts()
+    return compiled - compiled0, loaded - loaded0, time.perf_counter() - t0
 
 
 def _warmup_modules(threshold: int, verbose: bool) -> None:
+    import numpy as np
+
     for modname in WARMUP_MODULES:
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError:
-            continue
-        fn = getattr(mod, "_warmup", None)
-        if fn is None:
-            continue
+        fn = importlib.import_module(modname)._warmup
         for dtype in (np.float32, np.float64):
             for n in (2, threshold):
                 if verbose:
@@ -122,8 +120,9 @@ def _warmup_modules(threshold: int, verbose: bool) -> None:
 
 
 def run_warmup(args) -> int:
-    count, seconds = warmup(verbose=args.verbose)
-    print(f"compiled {count} kernel specialisations in {seconds:.1f} s; cache: {cache_location()}")
+    compiled, loaded, seconds = warmup(verbose=args.verbose)
+    print(f"compiled {compiled} kernel specialisations, loaded {loaded} from the cache, in "
+          f"{seconds:.1f} s; cache: {cache_location()}")
     return 0
 
 

@@ -1,6 +1,7 @@
 """Import cost, compile-on-first-use, the disk cache, user @njit code, info/warmup."""
 
 import os
+import re
 import subprocess
 import sys
 
@@ -138,9 +139,10 @@ def test_cli_info_and_warmup():
         assert key in r.stdout
     r = subprocess.run(exe + ["warmup"], capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr
-    assert "kernel specialisations" in r.stdout
-    count = int(r.stdout.split()[1])
-    assert count >= 80  # every core kernel, both dtypes, serial and parallel
+    m = re.match(r"compiled (\d+) kernel specialisations, loaded (\d+) from the cache", r.stdout)
+    assert m, r.stdout
+    # every core kernel, both dtypes, serial and parallel: compiled now or cached before
+    assert int(m.group(1)) + int(m.group(2)) >= 80
 
 
 def test_cli_without_command_prints_help():

@@ -132,3 +132,15 @@ def batch(fn) -> BatchKernel:
 def compiled_signatures() -> int:
     """How many specialisations have been compiled in this process (for tests)."""
     return sum(len(d.signatures) for _, d in REGISTRY)
+
+
+def cache_counts() -> tuple[int, int]:
+    """``(compiled, loaded)``: how many specialisations of the registered kernels this
+    process has compiled, and how many it has loaded from the disk cache. (The number of
+    signatures a dispatcher holds is no measure of compile work: a kernel loaded from the
+    cache brings its callees' code along, so a warm process holds fewer of them.)"""
+    compiled = loaded = 0
+    for _, d in REGISTRY:
+        compiled += sum(d.stats.cache_misses.values())
+        loaded += sum(d.stats.cache_hits.values())
+    return compiled, loaded

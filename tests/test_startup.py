@@ -1,0 +1,125 @@
+"""Start-up: what ``import quatkit`` and the command line load, sub-commands that fail
+loudly, and a warm cache that compiles nothing."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import quatkit
+from quatkit import cli
+
+HEAVY = ("numpy", "numba", "scipy")
+
+
+def run_py(code: str, timeout: float = 900) -> str:
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=timeout)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    return r.stdout
+
+
+def test_import_quatkit_loads_neither_numpy_nor_numba():
+    out = run_py(
+        "import sys, json, quatkit, quatkit.animation, quatkit.pointcloud, quatkit.bench\n"
+        f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))\n"
+    )
+    assert json.loads(out) == []
+
+
+def test_every_public_name_resolves_on_first_use():
+    out = run_py(
+        "import quatkit\n"
+        "ns = {}\n"
+        "exec('from quatkit import *', ns)\n"
+        "missing = [n for n in quatkit.__all__ if n not in ns]\n"
+        "print(len(ns) - 1, missing, 'rotate' in dir(quatkit), quatkit.interpolate.slerp is"
+        " quatkit.slerp)\n"
+    )
+    assert out.split() == [str(len(quatkit.__all__)), "[]", "True", "True"]
+
+
+@pytest.mark.parametrize("package", ["quatkit", "quatkit.animation", "quatkit.pointcloud"])
+def test_lazy_names_are_the_modules_objects(package):
+    import importlib
+
+    pkg = importlib.import_module(package)
+    for name in pkg.__all__:
+        value = getattr(pkg, name)
+        assert value is not None, name
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        pkg.no_such_name  # noqa: B018
+
+
+@pytest.mark.parametrize("command", ["", "info", "warmup", "bench", "rotate", "bake"])
+def test_help_loads_neither_numpy_nor_numba(command):
+    argv = [command, "--help"] if command else ["--help"]
+    out = run_py(
+        "import sys, json, contextlib, io\n"
+        "from quatkit.cli import main\n"
+        "buf = io.StringIO()\n"
+        "with contextlib.redirect_stdout(buf):\n"
+        "    try:\n"
+        f"        main({argv!r})\n"
+        "    except SystemExit as e:\n"
+        "        code = e.code\n"
+        f"print(json.dumps([code, [m for m in {HEAVY!r} if m in sys.modules],"
+        " 'usage: quatkit' in buf.getvalue()]))\n"
+    )
+    assert json.loads(out) == [0, [], True]
+
+
+def test_a_sub_command_that_cannot_be_imported_is_an_error(monkeypatch):
+    monkeypatch.setitem(cli.COMMANDS, "broken", "quatkit._no_such_module")
+    with pytest.raises(ModuleNotFoundError, match="quatkit._no_such_module"):
+        cli.build_parser()
+
+
+def test_a_warmup_module_that_cannot_be_imported_is_an_error(monkeypatch):
+    from quatkit import _cli_tools
+
+    monkeypatch.setattr(_cli_tools, "WARMUP_MODULES", ("quatkit._no_such_module",))
+    with pytest.raises(ModuleNotFoundError, match="quatkit._no_such_module"):
+        _cli_tools.warmup()
+
+
+def test_bench_always_offers_the_interpolation_ops():
+    from quatkit.bench import ops
+
+    registry, _ = ops.registry(libs=("quatkit",))
+    for name in ops.INTERP_OPS:
+        assert "quatkit" in registry[name].impls, name
+
+
+# A second process after `quatkit warmup` must load every kernel it needs from the cache:
+# any numba compile there (a kernel or one of numba's own helpers) is a specialisation
+# that every process pays for again.
+_COMPILES_IN_WARMUP = """
+import json
+import numba.core.event as ev
+
+names = []
+
+class Record(ev.Listener):
+    def on_start(self, event):
+        d = event.data["dispatcher"]
+        names.append(f"{d.py_func.__module__}.{d.py_func.__qualname__} {event.data['args']}")
+
+    def on_end(self, event):
+        pass
+
+ev.register("numba:compile", Record())
+from quatkit._cli_tools import warmup
+compiled, loaded, _ = warmup()
+print(json.dumps([compiled, loaded, names]))
+"""
+
+
+def test_a_warm_process_compiles_nothing_after_warmup():
+    first = subprocess.run([sys.executable, "-m", "quatkit", "warmup"], capture_output=True,
+                           text=True, timeout=900)  # fmt: skip
+    assert first.returncode == 0, first.stderr
+    compiled, loaded, names = json.loads(run_py(_COMPILES_IN_WARMUP))
+    assert names == [] and compiled == 0, names
+    assert loaded >= 80
