@@ -8,7 +8,7 @@ import numpy as np
 
 from ._interp_elem import COST_HEAVY, pick
 from ._kernels import tracks as _k
-from ._validate import F64, as_float, as_quat, common_dtype, raise_nonfinite, shape_text
+from ._validate import F64, as_float, as_quat, common_dtype, raise_nonfinite, readonly, shape_text
 
 __all__ = ["sample_tracks"]
 
@@ -231,6 +231,9 @@ def sample_tracks(
     seg = np.zeros((n, 6), dt)
     logs = np.zeros((n, 3), F64)
     track = np.repeat(np.arange(nt, dtype=np.int64), np.diff(off))
+    # keys and times as read-only views whichever way they came (a list, a 3-D array, a
+    # memory map): one kernel specialisation serves them all
+    k, t = readonly(k), readonly(t)
     if pick(_k.prepare, n, COST_HEAVY)(k, t, off, track, codes, kq, ctrl, seg, logs):
         _raise_bad_keys(k, off)
     if ns:

@@ -23,6 +23,7 @@ from ._validate import (
     raise_bad_quat,
     raise_nonfinite,
     raise_zero_length,
+    readonly,
 )
 
 __all__ = [
@@ -117,10 +118,11 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
     vr = v if vr is None else vr
     if one:
         m = _one_matrix(q, out.dtype)
-        if inverse:
-            m = m.T
+        if inverse:  # C order, as without inverse: one kernel specialisation for both
+            m = np.ascontiguousarray(m.T)
         nt = stream_flag(out.nbytes, out, (v,)) if n >= PARALLEL_THRESHOLD else None
-        if _k.rotate_one.pick(n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, v, out, nt):
+        # ``v`` read-only, as the point-cloud paths pass it: one specialisation for both
+        if _k.rotate_one.pick(n)(m, _k.NO_SHIFT, _k.NO_SHIFT, False, readonly(v), out, nt):
             raise_nonfinite(vr, "v")
         return
     sign = -1.0 if inverse else 1.0

@@ -244,3 +244,12 @@ def raise_bad_quat(q: np.ndarray, name: str = "q", need: str = "a rotation"):
             f"`{name}` contains {count} quaternion(s) whose norm overflows "
             f"(first at index {first})."
         )
+
+
+def readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (no copy). numba compiles a separate specialisation for
+    read-only arrays (``np.load`` memory maps, ``np.broadcast_to`` views), so an input
+    handed to a kernel always as a read-only view needs one specialisation, not two."""
+    v = a.view()
+    v.flags.writeable = False
+    return v

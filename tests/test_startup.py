@@ -94,10 +94,12 @@ def test_bench_always_offers_the_interpolation_ops():
 
 # A second process after `quatkit warmup` must load every kernel it needs from the cache:
 # any numba compile there (a kernel or one of numba's own helpers) is a specialisation
-# that every process pays for again.
-_COMPILES_IN_WARMUP = """
-import json
+# that every process pays for again. Besides the warmup itself, the two file commands run
+# on inputs large enough for the threaded kernels (a memory-mapped .npy, a 19-joint BVH).
+_COMPILES_AFTER_WARMUP = """
+import json, os, sys
 import numba.core.event as ev
+import numpy as np
 
 names = []
 
@@ -111,15 +113,45 @@ class Record(ev.Listener):
 
 ev.register("numba:compile", Record())
 from quatkit._cli_tools import warmup
+from quatkit.cli import main
+
+folder = sys.argv[1]
+seen = {}
 compiled, loaded, _ = warmup()
-print(json.dumps([compiled, loaded, names]))
+seen["warmup"], names[:] = list(names), []
+for n in (10, 10_000):
+    src = os.path.join(folder, f"p{n}.npy")
+    np.save(src, np.random.default_rng(0).standard_normal((n, 3)))
+    assert main(["rotate", src, "-o", src + ".out.npy", "--euler", "xyz", "10,20,30",
+                 "--degrees", "--about", "centroid"]) == 0
+seen["rotate"], names[:] = list(names), []
+bvh = os.path.join(folder, "walk.bvh")
+joints, frames = 19, 455
+lines = ["HIERARCHY"]
+for j in range(joints):
+    lines += [("ROOT" if j == 0 else "JOINT") + f" j{j}", "{", "OFFSET 0 1 0",
+              "CHANNELS " + ("6 Xposition Yposition Zposition " if j == 0 else "3 ")
+              + "Zrotation Xrotation Yrotation"]
+lines += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * joints
+ang = np.random.default_rng(1).uniform(-90, 90, (frames, 3 * joints + 3))
+lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.033333"]
+lines += [" ".join(f"{x:.3f}" for x in row) for row in ang]
+with open(bvh, "w") as f:
+    f.write("\\n".join(lines) + "\\n")
+assert main(["bake", bvh, "-o", os.path.join(folder, "walk.glb"), "--fps", "30"]) == 0
+seen["bake"] = list(names)
+print("RESULT " + json.dumps([compiled, loaded, seen]))
 """
 
 
-def test_a_warm_process_compiles_nothing_after_warmup():
+def test_a_warm_process_compiles_nothing_after_warmup(tmp_path):
     first = subprocess.run([sys.executable, "-m", "quatkit", "warmup"], capture_output=True,
                            text=True, timeout=900)  # fmt: skip
     assert first.returncode == 0, first.stderr
-    compiled, loaded, names = json.loads(run_py(_COMPILES_IN_WARMUP))
-    assert names == [] and compiled == 0, names
+    r = subprocess.run([sys.executable, "-c", _COMPILES_AFTER_WARMUP, str(tmp_path)],
+                       capture_output=True, text=True, timeout=900)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")][-1]
+    compiled, loaded, seen = json.loads(line[len("RESULT "):])
+    assert seen == {"warmup": [], "rotate": [], "bake": []} and compiled == 0, seen
     assert loaded >= 80

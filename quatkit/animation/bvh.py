@@ -238,7 +238,9 @@ def _motion(path, lines: _Lines, joints: list, nframes: int, dt: float, method: 
             pos = [(i, c) for i, c in enumerate(j.channels) if c.endswith("position")]
             if rot:
                 seq = "".join(c[0] for _, c in rot)
-                ang = data[:, [col + i for i, _ in rot]]
+                # C order: a column selection is Fortran-ordered, and from_euler would
+                # compile a specialisation for that layout
+                ang = np.ascontiguousarray(data[:, [col + i for i, _ in rot]])
                 q = from_euler(seq, ang[:, 0] if len(rot) == 1 else ang, degrees=True)
                 tracks.append(Track(j.name, times, q, method))
             if pos:

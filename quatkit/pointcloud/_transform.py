@@ -15,7 +15,7 @@ import numpy as np
 
 from .._kernels import rotation as _k
 from .._kernels._store import stream_flag
-from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, shape_text
+from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, readonly, shape_text
 from ._options import DEFAULT_CHUNK
 
 __all__ = [
@@ -63,7 +63,10 @@ class Plan:
         c3 = _k.NO_SHIFT if c is None else tuple(float(x) for x in c)
         d3 = _k.NO_SHIFT if d is None else tuple(float(x) for x in d)
         kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
-        return int(kern(self.matrix, c3, d3, shift, src, dst, stream_flag(dst.nbytes, dst, (src,))))
+        # ``src`` as a read-only view, whether it is one (a memory-mapped file) or not:
+        # one kernel specialisation for both
+        nt = stream_flag(dst.nbytes, dst, (src,))
+        return int(kern(self.matrix, c3, d3, shift, readonly(src), dst, nt))
 
     def normals(self, src: np.ndarray, dst: np.ndarray, parallel=True) -> int:
         """Rotate normals ``src`` (n, 3) into ``dst`` (never shifted)."""
@@ -72,7 +75,8 @@ class Plan:
             return 0
         kern = _k.rotate_one.pick(n) if parallel else _k.rotate_one.serial
         z = _k.NO_SHIFT
-        return int(kern(self.matrix, z, z, False, src, dst, stream_flag(dst.nbytes, dst, (src,))))
+        nt = stream_flag(dst.nbytes, dst, (src,))
+        return int(kern(self.matrix, z, z, False, readonly(src), dst, nt))
 
 
 def _vec3(x, name: str) -> np.ndarray:
