@@ -3,7 +3,9 @@ pointing at an empty folder) and a warm one (the same folder after a first run).
 
 Rows (choose with ``--rows``, comma-separated):
 
-``import``   ``import quatkit`` against ``import numba`` (seconds inside the process).
+``import``   ``import quatkit`` against ``import numba`` (seconds inside the process), and
+             what numba's first use costs after its import (its registries, which
+             import scipy.linalg): the floor under every first call.
 ``help``     ``quatkit --help`` and every sub-command's ``--help`` (wall time).
 ``first``    the first call of every public function of ``quatkit.__all__`` and of
              ``quatkit.interpolate.sample_tracks`` on 1000 elements, after
@@ -135,6 +137,21 @@ print(json.dumps(dict(import_=t_import, load=t2 - t1, call=t3 - t2, compiled=com
                       loaded=loaded)))
 """
 
+# What numba itself costs before any kernel runs, not counting `import numba`: the target
+# context's registries, loaded on the first compile or cache load, import scipy.linalg
+# (numba.np.arraymath checks for BLAS at import).
+_NUMBA_FLOOR = r"""
+import json, time
+import numba
+t0 = time.perf_counter()
+import scipy.linalg.cython_blas
+t1 = time.perf_counter()
+from numba.core.registry import cpu_target
+cpu_target.target_context.refresh()
+t2 = time.perf_counter()
+print(json.dumps(dict(blas=t1 - t0, refresh=t2 - t0)))
+"""
+
 _COMPILE_TABLE = r"""
 import json, time
 import numba.core.event as ev
@@ -233,9 +250,16 @@ def row_import(caches, args):
         _, warm = cold_warm(measure, caches, 1, max(args.repeat, 5), cold=False)
         out.append((f"import {mod}", warm["t"]))
     (_, numba_t), (_, qk_t) = out
+
+    def floor(cache):
+        return json.loads(run([sys.executable, "-c", _NUMBA_FLOOR], cache)[1])
+
+    _, fl = cold_warm(floor, caches, 1, max(args.repeat, 5), cold=False)
     return [
         ("import numba", None, numba_t, None, ""),
         ("import quatkit", None, qk_t, ("import", numba_t + 0.05), "≤ numba + 0.05"),
+        ("numba first use: scipy.linalg (of which)", None, fl["blas"], None, ""),
+        ("numba first use: registries, in all", None, fl["refresh"], None, ""),
     ]
 
 
