@@ -61,8 +61,12 @@ def run(kernel, n: int, *args, cost: int = 1, parts: int = 2, threads: bool = Tr
 
 
 def stream(out: np.ndarray, inputs: tuple = ()):
-    """The ``stream`` argument of a kernel that writes ``out``: True (non-temporal
-    stores) for a large result placed well apart from its inputs, else None."""
+    """The ``stream`` argument of a kernel that writes the ``(n, ...)`` ``out``: True
+    (non-temporal stores) for a large result placed well apart from its inputs, else
+    None; always None below the threading threshold, so that no serial kernel is ever
+    compiled for streaming."""
+    if out.shape[0] < PARALLEL_THRESHOLD:
+        return None
     return stream_flag(out.nbytes, out, inputs)
 
 

@@ -322,3 +322,12 @@ def raise_first_bad(items, need: str) -> None:
                 raise_bad_quat(a, name, need)
         else:
             raise_nonfinite(a, name, core=core)
+
+
+def readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (no copy). numba compiles a separate specialisation for
+    read-only arrays (``np.load`` memory maps, ``np.broadcast_to`` views), so an input
+    handed to a kernel always as a read-only view needs one specialisation, not two."""
+    v = a.view()
+    v.flags.writeable = False
+    return v

@@ -23,6 +23,7 @@ from ._validate import (
     raise_bad_quat,
     raise_nonfinite,
     raise_zero_length,
+    readonly,
 )
 
 __all__ = [
@@ -111,10 +112,11 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
     vr = v if vr is None else vr
     if one:
         m = _one_matrix(q, out.dtype)
-        if inverse:
-            m = m.T
+        if inverse:  # C order, as without inverse: one kernel specialisation for both
+            m = np.ascontiguousarray(m.T)
         z = _k.NO_SHIFT
-        if run(_k.rotate_one, n, m, z, z, False, v, out, stream(out, (v,))):
+        # ``v`` read-only, as the point-cloud paths pass it: one specialisation for both
+        if run(_k.rotate_one, n, m, z, z, False, readonly(v), out, stream(out, (v,))):
             raise_nonfinite(vr, "v")
         return
     if rows(_k.rotate_paired, n, (q, v), out, -1.0 if inverse else 1.0):

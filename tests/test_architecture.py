@@ -116,3 +116,13 @@ def test_every_family_has_a_kernel_module_of_the_same_name():
 def test_top_level_private_modules_are_the_shared_ones():
     private = sorted(p.stem for p in PKG.glob("_*.py") if p.stem not in ("__init__", "__main__"))
     assert private == ["_atomic", "_cli_tools", "_dispatch", "_validate"], private
+
+
+def test_the_lazy_export_table_matches_each_family():
+    import importlib
+
+    for family, names in quatkit._EXPORTS.items():
+        mod = importlib.import_module(f"quatkit.{family}")
+        assert tuple(mod.__all__) == names, family
+        for name in names:
+            assert getattr(quatkit, name) is getattr(mod, name)

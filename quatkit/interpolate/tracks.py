@@ -15,6 +15,7 @@ from .._validate import (
     check_increasing,
     common_dtype,
     raise_nonfinite,
+    readonly,
     shape_text,
 )
 from .elementwise import COST_HEAVY
@@ -224,6 +225,9 @@ def sample_tracks(
     seg = np.zeros((n, 6), dt)
     logs = np.zeros((n, 3), F64)
     track = np.repeat(np.arange(nt, dtype=np.int64), np.diff(off))
+    # keys and times as read-only views whichever way they came (a list, a 3-D array, a
+    # memory map): one kernel specialisation serves them all
+    k, t = readonly(k), readonly(t)
     if run(_k.prepare, n, k, t, off, track, codes, kq, ctrl, seg, logs, cost=COST_HEAVY):
         _raise_bad_keys(k, off)
     if ns:

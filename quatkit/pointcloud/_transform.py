@@ -15,7 +15,8 @@ import numpy as np
 
 from .._dispatch import run, stream
 from .._kernels import rotation as _k
-from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, shape_text
+from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, readonly, shape_text
+from ._options import DEFAULT_CHUNK
 
 __all__ = [
     "Plan",
@@ -26,10 +27,6 @@ __all__ = [
     "CentroidSum",
     "DEFAULT_CHUNK",
 ]
-
-# Points per chunk when streaming: 24 MiB of float64 coordinates, large enough for the
-# parallel kernel and sequential I/O to run at full speed, small next to any RAM.
-DEFAULT_CHUNK = 1 << 20
 
 # The centroid is summed in blocks of this many points, aligned to the point index, so
 # its bits do not depend on the chunk size nor on the order blocks are visited in.
@@ -65,9 +62,22 @@ class Plan:
         shift = c is not None or d is not None
         c3 = _k.NO_SHIFT if c is None else tuple(float(x) for x in c)
         d3 = _k.NO_SHIFT if d is None else tuple(float(x) for x in d)
+        # ``src`` as a read-only view, whether it is one (a memory-mapped file) or not:
+        # one kernel specialisation for both
         nt = stream(dst, (src,))
         return int(
-            run(_k.rotate_one, n, self.matrix, c3, d3, shift, src, dst, nt, threads=parallel)
+            run(
+                _k.rotate_one,
+                n,
+                self.matrix,
+                c3,
+                d3,
+                shift,
+                readonly(src),
+                dst,
+                nt,
+                threads=parallel,
+            )
         )
 
     def normals(self, src: np.ndarray, dst: np.ndarray, parallel=True) -> int:
@@ -77,7 +87,11 @@ class Plan:
             return 0
         z = _k.NO_SHIFT
         nt = stream(dst, (src,))
-        return int(run(_k.rotate_one, n, self.matrix, z, z, False, src, dst, nt, threads=parallel))
+        return int(
+            run(
+                _k.rotate_one, n, self.matrix, z, z, False, readonly(src), dst, nt, threads=parallel
+            )
+        )
 
 
 def _vec3(x, name: str) -> np.ndarray:
