@@ -73,8 +73,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return 2
+    from ._errors import run_guarded
+
     try:
-        return int(args.run(args) or 0)
+        return run_guarded(args)
     except CLIError as exc:
         print(f"quatkit {args.command}: error: {exc}", file=sys.stderr)
         return 2

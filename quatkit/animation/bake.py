@@ -97,9 +97,23 @@ def _check_override(m, what: str) -> str:
     return m
 
 
+# Frames x tracks of one bake, checked before the frame times are made: 2**25 float64
+# quaternions are 1 GiB (100 tracks for 93 minutes at 60 fps).
+_MAX_BAKED = 1 << 25
+
+
 def _grid(clip: Clip, fps, start, end) -> np.ndarray:
     s = clip.start if start is None else _real(start, "start")
     e = clip.end if end is None else _real(end, "end")
+    f = _real(fps, "fps")
+    k = (e - s) * f
+    if f > 0 and e >= s:
+        width = max(1, len(clip.tracks), len(clip.translations))
+        if not math.isfinite(k) or (k + 1) * width > _MAX_BAKED:
+            raise ValueError(
+                f"Baking {s:g} to {e:g} s at {f:g} fps for {width} track(s) would be "
+                f"{(k + 1) * width:.3g} samples; at most {_MAX_BAKED} are made at once."
+            )
     return frame_times(fps, s, e)
 
 

@@ -104,34 +104,41 @@ def _channels(path, tok: list, name: str, line: int) -> tuple:
 
 
 def _joint(lines: _Lines, name: str, parent: int, joints: list, line0: int) -> None:
+    """Parse the joint ``name`` and everything nested in it into ``joints`` (parents
+    first). Iterative: a hierarchy of any depth needs no Python recursion."""
     path = lines.path
     lines.expect("{", f"after joint {name!r}")
-    idx = len(joints)
     joints.append(None)
-    offset, channels, end = None, (), None
-    while True:
-        line, tok = lines.next(f"'}}' closing joint {name!r} (opened on line {line0})")
+    # one entry per open joint: [name, index, parent, line opened, offset, channels, end]
+    stack = [[name, len(joints) - 1, parent, line0, None, (), None]]
+    while stack:
+        top = stack[-1]
+        name, idx = top[0], top[1]
+        line, tok = lines.next(f"'}}' closing joint {name!r} (opened on line {top[3]})")
         key = tok[0].upper()
         if key == "}":
-            break
-        if key == "OFFSET":
-            offset = _floats(path, tok[1:], 3, f"OFFSET of joint {name!r}", line)
+            if top[4] is None:
+                raise error(path, f"joint {name!r} (line {top[3]}) has no OFFSET.", line)
+            joints[idx] = Joint(name, top[2], top[4], top[5], top[6])
+            stack.pop()
+        elif key == "OFFSET":
+            top[4] = _floats(path, tok[1:], 3, f"OFFSET of joint {name!r}", line)
         elif key == "CHANNELS":
-            channels = _channels(path, tok, name, line)
+            top[5] = _channels(path, tok, name, line)
         elif key == "JOINT":
-            _joint(lines, _name(path, tok, line), idx, joints, line)
+            child = _name(path, tok, line)
+            lines.expect("{", f"after joint {child!r}")
+            joints.append(None)
+            stack.append([child, len(joints) - 1, idx, line, None, (), None])
         elif key == "END" and [t.upper() for t in tok] == ["END", "SITE"]:
             lines.expect("{", "after End Site")
             l2, t2 = lines.next("OFFSET of End Site")
             if t2[0].upper() != "OFFSET":
                 raise error(path, f"expected OFFSET in End Site, got {' '.join(t2)!r}.", l2)
-            end = _floats(path, t2[1:], 3, f"End Site OFFSET of joint {name!r}", l2)
+            top[6] = _floats(path, t2[1:], 3, f"End Site OFFSET of joint {name!r}", l2)
             lines.expect("}", "closing End Site")
         else:
             raise error(path, f"unexpected {' '.join(tok)!r} in joint {name!r}.", line)
-    if offset is None:
-        raise error(path, f"joint {name!r} (line {line0}) has no OFFSET.", line)
-    joints[idx] = Joint(name, parent, offset, channels, end)
 
 
 def read_bvh(path, method: str = "slerp") -> Clip:

@@ -57,6 +57,19 @@ def _layout(path, header: list) -> tuple[str | None, bool]:
     return seq, units.pop() == "deg"
 
 
+def _rows(path, reader):
+    """The rows of ``reader``; a malformed row (e.g. a field over the csv module's size
+    limit) is a :class:`ClipFileError` with its line."""
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise error(path, f"not readable as CSV ({exc}).", reader.line_num) from None
+        yield row
+
+
 def read_csv(path, method: str = "slerp") -> Clip:
     """Read keyframes from CSV (see the module docstring for the layouts).
 
@@ -80,9 +93,11 @@ def read_csv(path, method: str = "slerp") -> Clip:
             text = f.read()
         except UnicodeDecodeError:
             raise error(path, "not a UTF-8 text file.") from None
-    reader = csv.reader(io.StringIO(text))
+    # any line ending (\n, \r\n or a lone \r) ends a row
+    reader = csv.reader(io.StringIO(text, newline=None))
+    rows = _rows(path, reader)
     header = None
-    for row in reader:
+    for row in rows:
         if row and any(c.strip() for c in row):
             header = row
             break
@@ -92,7 +107,7 @@ def read_csv(path, method: str = "slerp") -> Clip:
     cols = [c.strip() for c in header]
     ncol = len(cols)
     data: dict[str, tuple[list, list, list]] = {}
-    for row in reader:
+    for row in rows:
         line = reader.line_num
         if not row or not any(c.strip() for c in row):
             continue

@@ -13,7 +13,6 @@ Writing (:func:`write_gltf`) is in :mod:`quatkit.animation._gltf_write`.
 from __future__ import annotations
 
 import base64
-import json
 import os
 import struct
 import urllib.parse
@@ -22,6 +21,7 @@ import numpy as np
 
 from ._gltf_write import write_gltf
 from ._io import error, reading
+from ._json import check_gltf, loads
 from .clip import Clip, Joint, Track, TranslationTrack
 
 __all__ = ["read_gltf", "write_gltf"]
@@ -49,10 +49,7 @@ def _load(path) -> tuple[dict, bytes | None]:
         data = f.read()
     if data[:4] == b"glTF":
         return _glb(path, data)
-    try:
-        return json.loads(data.decode("utf-8")), None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise error(path, f"neither a GLB file nor glTF JSON ({exc}).") from None
+    return loads(path, data, "neither a GLB file nor glTF JSON"), None
 
 
 def _glb(path, data: bytes):
@@ -61,7 +58,7 @@ def _glb(path, data: bytes):
     magic, version, length = struct.unpack_from("<III", data, 0)
     if version != 2:
         raise error(path, f"GLB container version {version}, expected 2.")
-    if length > len(data):
+    if length != len(data):
         raise error(path, f"GLB header claims {length} bytes, the file holds {len(data)}.")
     pos, doc, binary = 12, None, None
     while pos + 8 <= length:
@@ -73,13 +70,12 @@ def _glb(path, data: bytes):
             )
         chunk = data[pos + 8 : pos + 8 + clen]
         if ctype == CHUNK_JSON and doc is None:
-            try:
-                doc = json.loads(chunk.decode("utf-8"))
-            except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-                raise error(path, f"GLB JSON chunk is not valid JSON ({exc}).") from None
+            doc = loads(path, chunk, "GLB JSON chunk is not valid JSON")
         elif ctype == CHUNK_BIN and binary is None:
             binary = chunk
         pos += 8 + clen
+    if pos != length:
+        raise error(path, f"GLB file has {length - pos} bytes after its last chunk.")
     if doc is None:
         raise error(path, "GLB file has no JSON chunk.")
     return doc, binary
@@ -262,7 +258,8 @@ def read_gltf(path, animation: int | str = 0) -> Clip:
     'slerp'
     """
     doc, binary = _load(path)
-    if not isinstance(doc, dict) or not str(doc.get("asset", {}).get("version", "")).startswith(
+    check_gltf(path, doc)
+    if not str(doc.get("asset", {}).get("version", "")).startswith(
         "2"
     ):
         raise error(path, "not a glTF 2.0 file (asset.version must be '2.x').")
@@ -330,17 +327,15 @@ def _skeleton(doc: dict, names: list, tracks: list, trans: list) -> list:
             i = parent.get(i)
     order, done = [], set()
 
-    def visit(i: int):
-        if i in done:
-            return
-        p = parent.get(i)
-        if p is not None and p in keep:
-            visit(p)
-        done.add(i)
-        order.append(i)
-
-    for i in sorted(keep):
-        visit(i)
+    for i in sorted(keep):  # ancestors first, without recursion; a cycle is cut once seen
+        chain = []
+        while i is not None and i not in done and i not in chain:
+            chain.append(i)
+            p = parent.get(i)
+            i = p if p in keep else None
+        for j in reversed(chain):
+            done.add(j)
+            order.append(j)
     pos = {i: k for k, i in enumerate(order)}
     rot = {t.name for t in tracks}
     moved = {t.name for t in trans}

@@ -41,6 +41,7 @@ import json
 import numpy as np
 
 from ._io import atomic_open, error, reading
+from ._json import loads
 from .clip import Clip, Joint, Track, TranslationTrack
 
 __all__ = ["read_json", "write_json", "FORMAT", "VERSION"]
@@ -163,13 +164,8 @@ def read_json(path) -> Clip:
     >>> read_json(p).names
     ['a']
     """
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except json.JSONDecodeError as exc:
-        raise error(path, f"not valid JSON: {exc.msg}", exc.lineno) from None
-    except UnicodeDecodeError:
-        raise error(path, "not a UTF-8 text file.") from None
+    with open(path, "rb") as f:
+        doc = loads(path, f.read())
     if not isinstance(doc, dict):
         raise error(path, f"expected a JSON object at the top, got {type(doc).__name__}.")
     if doc.get("format") != FORMAT:

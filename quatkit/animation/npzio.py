@@ -23,9 +23,9 @@ Entries (``T`` rotation tracks):
 
 from __future__ import annotations
 
-import zipfile
-
 import numpy as np
+
+from .._npyread import read_npz_arrays
 
 from ._io import atomic_open, error, reading
 from .clip import Clip, Joint, Track, TranslationTrack
@@ -131,55 +131,70 @@ def _unpack(path, z, prefix: str, cls, width: int) -> list:
     return out
 
 
+_TEXT = ("format", "name", "names", "methods", "translation_names", "translation_methods",
+         "joint_names", "joint_channels")  # fmt: skip
+
+
+def _check_kinds(path, z: dict) -> None:
+    """Text entries hold strings, every other entry real numbers (before any is used)."""
+    for key, a in z.items():
+        want = "U" if key in _TEXT else "iuf"
+        if a.dtype.kind not in want or a.dtype.names is not None:
+            what = "strings" if want == "U" else "numbers"
+            raise error(path, f"entry {key!r} holds {a.dtype}, expected {what}.")
+        if key in ("format", "name", "version") and a.size != 1:
+            raise error(path, f"entry {key!r} holds {a.size} values, expected one.")
+
+
 def read_npz(path) -> Clip:
     """Read a clip written by :func:`write_npz`."""
     try:
-        z = np.load(path, allow_pickle=False)
-    except (zipfile.BadZipFile, ValueError, EOFError) as exc:
+        z = read_npz_arrays(path, "archive")
+    except ValueError as exc:
         raise error(path, f"not a valid .npz archive ({exc}).") from None
-    with z:
-        if "format" not in z or str(z["format"]) != "quatkit.clip":
-            raise error(path, "not a quatkit clip archive (entry 'format' is missing or wrong).")
-        if int(_need(path, z, "version")) > 1:
-            raise error(path, f"archive version {int(z['version'])} is newer than supported (1).")
-        if "samples" in z:
-            names = _need(path, z, "names").tolist()
-            methods = _need(path, z, "methods").tolist()
-            times, s = _need(path, z, "times"), z["samples"]
-            if s.ndim != 3 or s.shape != (times.size, len(names), 4) or len(methods) != len(names):
-                raise error(path, f"entry 'samples' has shape {s.shape}, which does not fit "
-                            f"{times.size} times and {len(names)} names.")
-            tracks = []
-            for i, (n, m) in enumerate(zip(names, methods, strict=True)):
-                with reading(path, f"track {i}"):
-                    tracks.append(Track(n, times, s[:, i], m))
-        elif "names" in z:
-            tracks = _unpack(path, z, "", Track, 4)
-        else:
-            tracks = []
-        trans = (
-            _unpack(path, z, "translation_", TranslationTrack, 3)
-            if "translation_names" in z else []
-        )
-        skeleton = None
-        if "joint_names" in z:
-            from .bvh import check_channels
+    _check_kinds(path, z)
+    if "format" not in z or str(z["format"]) != "quatkit.clip":
+        raise error(path, "not a quatkit clip archive (entry 'format' is missing or wrong).")
+    if int(_need(path, z, "version")) > 1:
+        raise error(path, f"archive version {int(z['version'])} is newer than supported (1).")
+    if "samples" in z:
+        names = _need(path, z, "names").tolist()
+        methods = _need(path, z, "methods").tolist()
+        times, s = _need(path, z, "times"), z["samples"]
+        if s.ndim != 3 or s.shape != (times.size, len(names), 4) or len(methods) != len(names):
+            raise error(path, f"entry 'samples' has shape {s.shape}, which does not fit "
+                        f"{times.size} times and {len(names)} names.")
+        tracks = []
+        for i, (n, m) in enumerate(zip(names, methods, strict=True)):
+            with reading(path, f"track {i}"):
+                tracks.append(Track(n, times, s[:, i], m))
+    elif "names" in z:
+        tracks = _unpack(path, z, "", Track, 4)
+    else:
+        tracks = []
+    trans = (
+        _unpack(path, z, "translation_", TranslationTrack, 3)
+        if "translation_names" in z else []
+    )
+    skeleton = None
+    if "joint_names" in z:
+        from .bvh import check_channels
 
-            jn = z["joint_names"].tolist()
-            par = _need(path, z, "joint_parents")
-            offs = _need(path, z, "joint_offsets")
-            chans = _need(path, z, "joint_channels").tolist()
-            ends = _need(path, z, "joint_end_sites")
-            if par.shape != (len(jn),) or offs.shape != (len(jn), 3) or ends.shape != offs.shape:
-                raise error(path, "skeleton entries do not fit together.")
-            skeleton = []
-            for i, name in enumerate(jn):
-                if not -1 <= par[i] < i:
-                    msg = f"joint {i} ({name!r}) has parent {par[i]}, not an earlier joint."
-                    raise error(path, msg)
-                with reading(path, f"joint {i}"):
-                    ch = tuple(check_channels(chans[i].split(), f"joint {name!r}"))
-                end = None if np.isnan(ends[i]).any() else tuple(map(float, ends[i]))
-                skeleton.append(Joint(name, int(par[i]), tuple(map(float, offs[i])), ch, end))
-        with reading(path):
-            return Clip(tracks, trans, skeleton, str(z["name"]) if "name" in z else "")
+        jn = z["joint_names"].tolist()
+        par = _need(path, z, "joint_parents")
+        offs = _need(path, z, "joint_offsets")
+        chans = _need(path, z, "joint_channels").tolist()
+        ends = _need(path, z, "joint_end_sites")
+        if par.shape != (len(jn),) or offs.shape != (len(jn), 3) or ends.shape != offs.shape:
+            raise error(path, "skeleton entries do not fit together.")
+        skeleton = []
+        for i, name in enumerate(jn):
+            if not -1 <= par[i] < i:
+                msg = f"joint {i} ({name!r}) has parent {par[i]}, not an earlier joint."
+                raise error(path, msg)
+            with reading(path, f"joint {i}"):
+                ch = tuple(check_channels(chans[i].split(), f"joint {name!r}"))
+            end = None if np.isnan(ends[i]).any() else tuple(map(float, ends[i]))
+            skeleton.append(Joint(name, int(par[i]), tuple(map(float, offs[i])), ch, end))
+    with reading(path):
+        return Clip(tracks, trans, skeleton, str(z["name"]) if "name" in z else "")

@@ -30,7 +30,8 @@ from ._base import (
     record_out_dtype,
     xyz,
 )
-from ._files import need_bytes, preallocate, read_exact
+from .._npyread import open_zip, read_header, zip_errors
+from ._files import preallocate, read_exact
 
 POINT_KEYS = ("points", "xyz", "positions", "vertices")
 _fmt = np.lib.format
@@ -40,28 +41,12 @@ class NpyArray:
     """Header of one .npy stream: what it holds and where its data starts."""
 
     def __init__(self, f, what: str, size: int):
-        try:
-            version = _fmt.read_magic(f)
-            if version == (1, 0):
-                shape, fortran, dtype = _fmt.read_array_header_1_0(f)
-            elif version == (2, 0):
-                shape, fortran, dtype = _fmt.read_array_header_2_0(f)
-            else:
-                shape, fortran, dtype = _fmt._read_array_header(f, version)
-        except (ValueError, OSError, SyntaxError) as exc:
-            raise ValueError(f"{what} is not a valid .npy array: {exc}") from None
-        if dtype.hasobject:
-            raise ValueError(
-                f"{what} holds Python objects (dtype {dtype}); refusing it, as reading it "
-                "would mean unpickling untrusted data."
-            )
-        self.what, self.shape, self.fortran, self.dtype = what, shape, fortran, dtype
+        h = read_header(f, what, size)
+        # Fortran order means nothing for fewer than two axes (NumPy reads them as C order)
+        fortran = h.fortran and len(h.shape) > 1
+        self.what, self.shape, self.fortran, self.dtype = what, h.shape, fortran, h.dtype
         self.offset = f.tell()
-        items = 1
-        for s in shape:
-            items *= s
-        self.nbytes = items * dtype.itemsize
-        need_bytes(what, f"shape {shape} of {dtype}", self.nbytes, size - self.offset)
+        self.nbytes = h.nbytes
 
     def as_points(self) -> None:
         """Check the array is points: (n, 3) numbers or (n,) records with x, y, z."""
@@ -91,7 +76,7 @@ class NpyArray:
             return
         k = min(chunk, n)
         plain = self.dtype.names is None and not self.fortran
-        if rewind and plain and self.dtype.kind == "f" and _native(self.dtype):
+        if rewind and plain and coord_type(self.dtype) == self.dtype:
             yield from self._mapped(f, n, k)
             return
         if rewind:
@@ -252,12 +237,10 @@ class NpzSource(Source):
 
     def __init__(self, path: str):
         self.path = path
+        self._z = open_zip(path, f"{path!r}")
         try:
-            self._z = zipfile.ZipFile(path)
-        except (zipfile.BadZipFile, OSError) as exc:
-            raise ValueError(f"{path!r} is not a valid .npz (zip) file: {exc}") from None
-        try:
-            self._setup()
+            with zip_errors(f"{path!r}"):
+                self._setup()
         except BaseException:
             self._z.close()
             raise
@@ -297,12 +280,16 @@ class NpzSource(Source):
 
     def point_chunks(self, chunk: int):
         a = self.arrays[self.key]
-        with self._z.open(self.infos[self.names.index(self.key)]) as f:
+        with zip_errors(f"{self.path!r}"), self._z.open(self.infos[self.names.index(self.key)]) as f:
             f.read(a.offset)
             for arr in a.chunks(f, chunk, rewind=False):
                 yield xyz(arr, POSITION) if arr.dtype.names else arr
 
     def blocks(self, chunk: int):
+        with zip_errors(f"{self.path!r}"):
+            yield from self._blocks(chunk)
+
+    def _blocks(self, chunk: int):
         for info, name in zip(self.infos, self.names):
             a = self.arrays.get(name)
             if a is None:
@@ -365,7 +352,8 @@ class NpzSink(Sink):
         if isinstance(pl, tuple) and pl[0] == "copy":
             _, info, z = pl
             self._close_member()
-            with z.open(info) as r, self._z.open(_clone(info), "w", force_zip64=True) as w:
+            with zip_errors(f"{self._src.path!r} member {info.filename!r}"), z.open(info) as r, \
+                    self._z.open(_clone(info), "w", force_zip64=True) as w:  # fmt: skip
                 shutil.copyfileobj(r, w, 1 << 20)
         elif isinstance(pl, tuple) and pl[0] == "start":
             self._start(*pl[1:])

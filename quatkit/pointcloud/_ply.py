@@ -53,6 +53,22 @@ class _Data:
         self.f, self.h, self.path = f, h, path
         self.line = h.lines
         self.order = h.order
+        self.size = os.fstat(f.fileno()).st_size
+
+    def check_end(self) -> None:
+        """Refuse data left over after the last element (only blank space may follow an
+        ASCII body), read in bounded pieces."""
+        at = self.f.tell()
+        while True:
+            piece = self.f.read(1 << 16)
+            if not piece:
+                return
+            if self.order is not None or piece.strip():
+                raise ValueError(
+                    f"{self.path!r}: {self.size - at} bytes are left after the last element "
+                    f"({', '.join(f'{e.count} {e.name}' for e in self.h.elements)}); the "
+                    "element counts in the header do not match the data."
+                )
 
     def chunks(self, elem: Element, chunk: int):
         """Yield ``(records_or_runs, raw)`` for ``elem``; raw is the ASCII lines or None."""
@@ -114,6 +130,8 @@ class _Data:
         return counts
 
     def _take(self, n: int, elem: Element) -> bytes:
+        if n > self.size - self.f.tell():  # checked before reading: n comes from the file
+            raise ValueError(f"Truncated {self.path!r}: element {elem.name!r} ends early.")
         b = self.f.read(n)
         if len(b) < n:
             raise ValueError(f"Truncated {self.path!r}: element {elem.name!r} ends early.")
@@ -195,7 +213,7 @@ def _ascii_runs(path, elem: Element, rows) -> list[np.ndarray]:
             for p in elem.props:
                 if p.count_type:
                     c = int(toks[i])
-                    if c < 0:
+                    if not 0 <= c <= np.iinfo(TYPES[p.count_type]).max:
                         raise ValueError
                     counts.append(c)
                     cols.append(toks[i + 1 : i + 1 + c])
@@ -280,6 +298,21 @@ class PlySource(Source):
             min_data_bytes(h),
             os.path.getsize(self.path) - h.data_offset,
         )
+        empty = next((e for e in h.elements if e.count and not e.props), None)
+        if empty is not None:
+            raise ValueError(
+                f"{self.path!r}: element {empty.name!r} has no properties but a count of "
+                f"{empty.count}."
+            )
+        rest = os.path.getsize(self.path) - h.data_offset
+        if h.order is not None and not any(e.has_lists for e in h.elements) and (
+            min_data_bytes(h) != rest
+        ):  # binary scalar elements have one exact size
+            raise ValueError(
+                f"Inconsistent PLY file {self.path!r}: the header's elements "
+                f"({', '.join(f'{e.count} {e.name}' for e in h.elements)}) take "
+                f"{min_data_bytes(h)} bytes, but {rest} bytes follow it."
+            )
         v = self.vertex = h.element("vertex")
         if v is None:
             raise ValueError(f"{self.path!r} has no 'vertex' element.")
@@ -314,6 +347,8 @@ class PlySource(Source):
             else:
                 for recs, lines in data.chunks(elem, chunk):
                     yield elem, recs, lines
+        if not stop_after_vertex:
+            data.check_end()
 
     def point_chunks(self, chunk: int):
         for _, rec, _ in self._walk(chunk, True):

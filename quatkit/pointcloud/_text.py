@@ -11,6 +11,7 @@ it has one, else whitespace).
 from __future__ import annotations
 
 import itertools
+import os
 
 import numpy as np
 
@@ -39,6 +40,8 @@ class TextSource(Source):
 
     def __init__(self, path: str):
         self.path = path
+        if os.path.getsize(path) == 0:
+            raise ValueError(f"{path!r} is empty (no header, no points).")
         self._f = open(path, encoding="utf-8", newline=None)
         try:
             self._sniff()

@@ -21,7 +21,14 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=20.0, help="seconds per case")
     ap.add_argument("--json", help="write every record to this file (JSON lines)")
     ap.add_argument("--examples", type=int, default=3)
+    ap.add_argument("--replay", type=int, metavar="I", help="run case I alone, in full")
+    ap.add_argument("--keep", metavar="FILE", help="with --replay: copy the case's input here")
     a = ap.parse_args(argv)
+    if a.replay is not None:
+        from .runner import replay
+
+        replay(a.seed, a.cases, a.replay, a.real, a.keep)
+        return 0
     t0 = time.monotonic()
     recs = fuzz(a.cases, a.seed, a.real, int(a.mem * (1 << 30)), a.timeout)
     if a.json:

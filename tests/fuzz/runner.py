@@ -283,3 +283,22 @@ def subprocess_case(argv, mem: int = MEM_LIMIT, seconds: float = 60.0):
     except subprocess.TimeoutExpired:
         return "hang", ""
     return p.returncode, p.stderr
+
+
+def replay(seed: int, n: int, index: int, real=(), keep: str | None = None) -> None:
+    """Run case ``index`` of a run in this process, its errors shown in full
+    (``QUATKIT_DEBUG=1``); ``keep`` copies its input there."""
+    from quatkit.cli import main
+
+    from .seeds import make_seeds
+
+    os.environ["QUATKIT_DEBUG"] = "1"
+    with tempfile.TemporaryDirectory(prefix="quatkit-fuzz-") as work:
+        seeds = make_seeds(os.path.join(work, "seeds"), list(real))
+        case = plan(max(n, index + 1), seed, seeds)[index]
+        argv, inp, out_dir, must = prepare(case, work)
+        print(f"case {index}: {case[3]} of {os.path.basename(case[1])}: quatkit {' '.join(argv)}"
+              f" (must refuse: {must})")  # fmt: skip
+        if keep and os.path.isfile(inp):
+            shutil.copy(inp, keep)
+        print("status", main(argv))

@@ -111,7 +111,7 @@ def derived(folder: str, seeds: list[tuple[str, str]]) -> list[tuple[str, str]]:
         ("rotate", "cloud.npz", "out_cloud.npz", []),
         ("rotate", "cloud.csv", "out_cloud.csv", []),
         ("rotate", "torus_ascii.ply", "out_torus.ply", ["--ply-format", "binary_big_endian"]),
-        ("rotate", "torus_binary_little_endian.ply", "out_torus.xyz", []),
+        ("rotate", "pts.npy", "out_pts.xyz", []),
         ("bake", "clip.json", "out_baked.json", []),
         ("bake", "clip.json", "out_baked.bvh", []),
         ("bake", "clip.json", "out_baked.glb", []),
