@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._interp_scalar import nlerp_call, slerp_call
 from ._jit import scalar
 
@@ -148,3 +150,16 @@ def qslerp(a, b, t):
 def qnlerp(a, b, t):
     """Normalised linear interpolation ``(1-t) a + t b``, renormalised, shortest path."""
     return nlerp_call(a, b, t)[0]
+
+
+@scalar
+def pow2_scaled(a):
+    """``a`` (in float64) times the power of two that brings its largest component into
+    [0.5, 1): exact, so its direction is untouched, and its squares neither over- nor
+    underflow. Zero and non-finite input come back as they are (scaled by 1)."""
+    x, y, z, w = np.float64(a[0]), np.float64(a[1]), np.float64(a[2]), np.float64(a[3])
+    m = max(abs(x), abs(y), abs(z), abs(w))
+    if not (m > 0.0 and m < math.inf):
+        return (x, y, z, w)
+    e = math.frexp(m)[1]
+    return (math.ldexp(x, -e), math.ldexp(y, -e), math.ldexp(z, -e), math.ldexp(w, -e))

@@ -16,6 +16,7 @@ from ._scalar import (
     qexp,
     qlog,
     qmul,
+    pow2_scaled,
     qpow,
     valid_rotation,
 )
@@ -127,10 +128,21 @@ def normalize(a, out):
     bad = 0
     for i in prange(out.shape[0]):
         x, y, z, w = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
-        if not valid_rotation((x, y, z, w)):
-            bad += 1
+        n2 = x * x + y * y + z * z + w * w
+        if not (n2 > 1e-30 and n2 < 1e30):
+            # squares that under- or overflow (a norm of 1e-200 or 1e200): divide by the
+            # largest component first; only zero and non-finite input is refused
+            s = pow2_scaled((x, y, z, w))
+            if not valid_rotation(s):
+                bad += 1
+            k64 = 1.0 / math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + s[3] * s[3])
+            out[i, 0] = s[0] * k64
+            out[i, 1] = s[1] * k64
+            out[i, 2] = s[2] * k64
+            out[i, 3] = s[3] * k64
+            continue
         # one division, four products: within 1 ulp of dividing each component
-        k = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+        k = 1.0 / math.sqrt(n2)
         out[i, 0] = x * k
         out[i, 1] = y * k
         out[i, 2] = z * k

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import prange
 
 from ._jit import batch, scalar, serial
@@ -328,19 +329,33 @@ def from_two_vectors(u, v, out):
     bad = 0
     for i in prange(out.shape[0]):
         iu, iv = i * su, i * sv
-        ux, uy, uz = float(u[iu, 0]), float(u[iu, 1]), float(u[iu, 2])
-        vx, vy, vz = float(v[iv, 0]), float(v[iv, 1]), float(v[iv, 2])
+        # in float64 for both dtypes (numba's float() keeps float32 as it is)
+        ux, uy, uz = np.float64(u[iu, 0]), np.float64(u[iu, 1]), np.float64(u[iu, 2])
+        vx, vy, vz = np.float64(v[iv, 0]), np.float64(v[iv, 1]), np.float64(v[iv, 2])
+        # divide by the largest component first: vectors of length 1e-200 or 1e200 have
+        # squares that under- or overflow, their directions are as good as any
+        mu = max(abs(ux), abs(uy), abs(uz))
+        mv = max(abs(vx), abs(vy), abs(vz))
+        if not (mu > 0.0 and mv > 0.0 and mu < math.inf and mv < math.inf):
+            bad += 1
+        ux, uy, uz = ux / mu, uy / mu, uz / mu
+        vx, vy, vz = vx / mv, vy / mv, vz / mv
         nu = math.sqrt(ux * ux + uy * uy + uz * uz)
         nv = math.sqrt(vx * vx + vy * vy + vz * vz)
-        if not (nu > 0.0 and nv > 0.0 and nu < math.inf and nv < math.inf):
-            bad += 1
         ux, uy, uz = ux / nu, uy / nu, uz / nu
         vx, vy, vz = vx / nv, vy / nv, vz / nv
         cx = uy * vz - uz * vy
         cy = uz * vx - ux * vz
         cz = ux * vy - uy * vx
-        c = math.sqrt(cx * cx + cy * cy + cz * cz)
         d = ux * vx + uy * vy + uz * vz
+        if d < 0.0:
+            # Beyond 90° the computed u×v is short and, near 180°, mostly rounding noise
+            # with a part along u: a half turn about such an axis misses v by up to 2.
+            # Keeping only its part perpendicular to u makes the axis exact to rounding;
+            # the image of u then misses v by about its length times the axis error.
+            k = cx * ux + cy * uy + cz * uz
+            cx, cy, cz = cx - k * ux, cy - k * uy, cz - k * uz
+        c = math.sqrt(cx * cx + cy * cy + cz * cz)
         if c == 0.0 and d < 0.0:
             ax, ay, az = abs(ux), abs(uy), abs(uz)
             if ax <= ay and ax <= az:
