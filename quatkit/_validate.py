@@ -230,7 +230,7 @@ def raise_bad_quat(q: np.ndarray, name: str = "q", need: str = "a rotation"):
     reported some)."""
     raise_nonfinite(q, name)
     n2 = np.einsum("...i,...i->...", q.astype(F64), q.astype(F64))
-    zero = n2 == 0
+    zero = ~np.any(q != 0, axis=-1)
     if zero.any():
         count, first = _first_index(zero)
         raise ValueError(
@@ -243,4 +243,11 @@ def raise_bad_quat(q: np.ndarray, name: str = "q", need: str = "a rotation"):
         raise ValueError(
             f"`{name}` contains {count} quaternion(s) whose norm overflows "
             f"(first at index {first})."
+        )
+    under = n2 == 0
+    if under.any():
+        count, first = _first_index(under)
+        raise ValueError(
+            f"`{name}` contains {count} quaternion(s) whose squared norm underflows "
+            f"(first at index {first}); {need} needs them scaled up."
         )

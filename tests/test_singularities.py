@@ -1,0 +1,228 @@
+"""Every function with a special case near a singularity, approached from random
+directions at distances 1e-3 ... 1e-15, in both dtypes: the answer stays exact to the
+dtype's tolerance.
+
+References are built from the construction (axis and angle known in float64), never by
+the function under test. Covered: ``from_two_vectors`` nearly parallel and antiparallel
+(hypothesis, ``v = ±c·u + ε``), ``to_axis_angle`` at 0 and π, ``log`` at ±1,
+``slerp``/``squad`` near equal and antipodal pairs, ``from_matrix`` near 180°, ``to_euler``
+near gimbal lock, and normalisation of norms 1e-200 and 1e200.
+"""
+
+import math
+import warnings
+
+import hypothesis.extra.numpy as hnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import quatkit as qk
+from tests.conftest import DTYPES, same_rotation, tol
+
+DISTANCES = [10.0**-k for k in range(3, 16)]
+LOCK = 1e-7  # to_euler's gimbal-lock band, scipy's
+DIRECTIONS = 4
+
+
+def _axes(rng, n=DIRECTIONS):
+    a = rng.normal(size=(n, 3))
+    return a / np.linalg.norm(a, axis=1, keepdims=True)
+
+
+def _quat(axis, theta):
+    """(n sin θ/2, cos θ/2) in float64, straight from the definition."""
+    return np.concatenate([axis * np.sin(theta / 2)[..., None], np.cos(theta / 2)[..., None]], -1)
+
+
+def _mul(a, b):
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz],
+                    -1)  # fmt: skip
+
+
+# --- from_two_vectors ------------------------------------------------------------------
+
+_vec = hnp.arrays(np.float64, 3, elements=st.floats(-10, 10)).filter(
+    lambda u: np.linalg.norm(u) > 1e-3
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(u=_vec, c=st.floats(0.01, 100), e=_vec, k=st.integers(2, 20), sign=st.sampled_from([-1, 1]),
+       dtype=st.sampled_from(DTYPES))  # fmt: skip
+def test_from_two_vectors_nearly_parallel_and_antiparallel(u, c, e, k, sign, dtype):
+    v = sign * c * u + c * np.linalg.norm(u) * e * 10.0**-k  # ε at most 10^(1-k) of c·u
+    u, v = u.astype(dtype), v.astype(dtype)
+    q = qk.from_two_vectors(u, v)
+    assert q.dtype == dtype
+    uh = u.astype(np.float64) / np.linalg.norm(u.astype(np.float64))
+    vh = v.astype(np.float64) / np.linalg.norm(v.astype(np.float64))
+    q64 = q.astype(np.float64)
+    # takes u to v ...
+    np.testing.assert_allclose(qk.rotate(q64, uh), vh, rtol=0, atol=tol(dtype))
+    # ... along the minimal arc: the axis is perpendicular to u (and unit norm)
+    assert abs(float(np.dot(q64[:3], uh))) <= tol(dtype)
+    assert abs(float(np.linalg.norm(q64)) - 1.0) <= tol(dtype)
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+def test_from_two_vectors_antiparallel_multiples(dtype):
+    """The case that failed: u random, v = -3 u (not exactly antiparallel after rounding)."""
+    rng = np.random.default_rng(12)
+    u = rng.normal(size=(5000, 3)).astype(dtype)
+    v = (-3 * u).astype(dtype)
+    q = qk.from_two_vectors(u, v).astype(np.float64)
+    uh = u / np.linalg.norm(u.astype(np.float64), axis=1, keepdims=True)
+    vh = v / np.linalg.norm(v.astype(np.float64), axis=1, keepdims=True)
+    np.testing.assert_allclose(qk.rotate(q, uh), vh, rtol=0, atol=tol(dtype))
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("scale", [1e-200, 1e200, 1e-30, 1e30])
+def test_from_two_vectors_any_length(dtype, scale):
+    if dtype == np.float32 and not 1e-30 <= scale <= 1e30:
+        scale = 1e-18 if scale < 1 else 1e18
+    rng = np.random.default_rng(3)
+    u, v = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    ref = qk.from_two_vectors(u.astype(dtype), v.astype(dtype))
+    got = qk.from_two_vectors((u * scale).astype(dtype), (v * scale).astype(dtype))
+    same_rotation(got, ref, tol(dtype))
+
+
+# --- to_axis_angle at 0 and pi ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("d", DISTANCES)
+def test_to_axis_angle_near_zero(dtype, d):
+    n = _axes(np.random.default_rng(int(-math.log10(d))))
+    q = _quat(n, np.full(len(n), d)).astype(dtype)
+    axis, ang = qk.to_axis_angle(q)
+    np.testing.assert_allclose(ang, d, rtol=tol(dtype), atol=0)
+    np.testing.assert_allclose(axis, n, rtol=0, atol=tol(dtype))
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("d", DISTANCES)
+@pytest.mark.parametrize("side", [-1, 1], ids=["below", "beyond"])
+def test_to_axis_angle_near_pi(dtype, d, side):
+    n = _axes(np.random.default_rng(100 + int(-math.log10(d))))
+    q = _quat(n, np.full(len(n), np.pi + side * d)).astype(dtype)
+    axis, ang = qk.to_axis_angle(q)
+    # past pi the same rotation is pi - d about -n
+    np.testing.assert_allclose(ang, np.pi - d, rtol=0, atol=tol(dtype) * np.pi)
+    np.testing.assert_allclose(axis, -side * n, rtol=0, atol=tol(dtype))
+
+
+# --- log at +1 and -1 ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("d", DISTANCES)
+def test_log_near_plus_and_minus_one(dtype, d):
+    n = _axes(np.random.default_rng(200 + int(-math.log10(d))))
+    for w_sign, length in ((1.0, d), (-1.0, np.pi - d)):
+        q = np.concatenate([n * np.sin(d), np.full((len(n), 1), w_sign * np.cos(d))], 1)
+        got = qk.log(q.astype(dtype)).astype(np.float64)
+        np.testing.assert_allclose(got[:, 3], 0.0, atol=tol(dtype))
+        np.testing.assert_allclose(got[:, :3], n * length, rtol=0, atol=tol(dtype) * length)
+
+
+# --- slerp and squad near equal and antipodal pairs ------------------------------------
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("d", DISTANCES)
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["near", "antipodal"])
+def test_slerp_and_squad_near_pairs(dtype, d, sign):
+    rng = np.random.default_rng(300 + int(-math.log10(d)))
+    q0 = qk.random(DIRECTIONS, rng=rng)
+    n = _axes(rng)
+    q1 = sign * _mul(q0, _quat(n, np.full(DIRECTIONS, d)))
+    for t in (0.0, 0.25, 0.5, 0.9, 1.0):
+        want = _mul(q0, _quat(n, np.full(DIRECTIONS, t * d)))
+        a, b = q0.astype(dtype), q1.astype(dtype)
+        same_rotation(qk.slerp(a, b, t), want, tol(dtype))
+        # with the end points as controls the squad curve is the slerp arc
+        same_rotation(qk.squad(a, b, a, b, t), want, tol(dtype))
+
+
+# --- from_matrix near 180 degrees ------------------------------------------------------
+
+
+def _rodrigues(n, theta):
+    k = np.zeros((len(n), 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -n[:, 2], n[:, 1], -n[:, 0]
+    k -= np.swapaxes(k, 1, 2)
+    s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
+    return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("d", DISTANCES)
+def test_from_matrix_near_half_turn(dtype, d):
+    n = _axes(np.random.default_rng(400 + int(-math.log10(d))))
+    theta = np.full(len(n), np.pi - d)
+    q = qk.from_matrix(_rodrigues(n, theta).astype(dtype))
+    same_rotation(q, _quat(n, theta), tol(dtype))
+
+
+# --- to_euler near gimbal lock ---------------------------------------------------------
+
+SEQS = ["xyz", "zxz", "XYZ", "ZYZ", "yxz", "YXY"]
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("d", DISTANCES)
+@pytest.mark.parametrize("seq", SEQS)
+def test_to_euler_near_gimbal_lock(dtype, d, seq):
+    rng = np.random.default_rng(500 + int(-math.log10(d)))
+    ang = rng.uniform(-np.pi, np.pi, size=(DIRECTIONS, 3))
+    proper = seq[0].lower() == seq[2].lower()
+    lock = 0.0 if proper else np.pi / 2
+    side = rng.choice([-1.0, 1.0], size=DIRECTIONS)
+    ang[:, 1] = side * (lock + rng.choice([-1.0, 1.0], size=DIRECTIONS) * d) if not proper else (
+        np.where(side > 0, d, np.pi - d))  # fmt: skip
+    q = qk.from_euler(seq, ang).astype(dtype)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        back, mask = qk.to_euler(q, seq, return_gimbal=True)
+    again = qk.from_euler(seq, back.astype(np.float64))
+    # at the band's edge (and within a factor 100 of it in float32, whose middle angle is
+    # rounded by ~1e-7) an element may fall either side: there the mask is not asserted
+    sure = abs(math.log10(d / LOCK)) >= (0.5 if dtype == np.float64 else 2.0)
+    if sure:
+        assert mask.all() if d <= LOCK else not mask.any()
+    free = ~mask
+    # outside the lock band the angles give back the rotation exactly
+    same_rotation(again[free], q[free], tol(dtype))
+    # inside it, scipy's convention: third angle zero, and the rotation off by at most the
+    # part of size d that the lock discards
+    np.testing.assert_array_equal(back[mask, 2], 0.0)
+    same_rotation(again[mask], q[mask], tol(dtype) + 2 * d)
+
+
+# --- normalisation of any scale --------------------------------------------------------
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("scale", [1e-200, 1e200, 1e-300, 1e300, 1e-20, 1e20])
+def test_normalize_is_scale_invariant(dtype, scale):
+    if dtype == np.float32:
+        scale = {1e-200: 1e-30, 1e200: 1e30, 1e-300: 1e-36, 1e300: 1e36}.get(scale, scale)
+    q = qk.random(64, rng=9).astype(dtype)
+    got = qk.normalize((q.astype(np.float64) * scale).astype(dtype))
+    assert got.dtype == dtype
+    np.testing.assert_allclose(got, qk.normalize(q), rtol=0, atol=tol(dtype))
+
+
+def test_normalize_refuses_only_zero_and_nonfinite():
+    with pytest.raises(ValueError, match=r"1 zero-norm quaternion\(s\) \(first at index 1\)"):
+        qk.normalize([[1e-300, 0, 0, 0], [0, 0, 0, 0]])
+    with pytest.raises(ValueError, match=r"NaN or infinite values \(first at index 0\)"):
+        qk.normalize([[np.inf, 0, 0, 1], [1e300, 1e300, 0, 0]])
+    np.testing.assert_allclose(qk.normalize([1e300, 1e300, 0, 0]), [2**-0.5, 2**-0.5, 0, 0])
