@@ -140,6 +140,9 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
     m = np.empty((1, 3, 3), dt)
+    top = float(np.abs(q).max())
+    if 0.0 < top < np.inf:  # an exact power-of-two scaling: norms of 1e-200 or 1e200 work
+        q = np.ldexp(q, -np.frexp(top)[1]).astype(q.dtype)
     if _k.to_matrix.serial(q.reshape(1, 4), m, None):
         raise_bad_quat(q, "q")
     return m[0]

@@ -226,3 +226,24 @@ def test_normalize_refuses_only_zero_and_nonfinite():
     with pytest.raises(ValueError, match=r"NaN or infinite values \(first at index 0\)"):
         qk.normalize([[np.inf, 0, 0, 1], [1e300, 1e300, 0, 0]])
     np.testing.assert_allclose(qk.normalize([1e300, 1e300, 0, 0]), [2**-0.5, 2**-0.5, 0, 0])
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("scale", [1e-200, 1e200, 1e-20, 1e20])
+def test_rotation_readers_are_scale_invariant(dtype, scale):
+    """Rotating by one quaternion, its axis-angle, rotation vector and angles do not
+    depend on its norm (powers of two make the scaling exact)."""
+    if dtype == np.float32 and abs(math.log10(scale)) > 30:
+        scale = 2.0**100 if scale > 1 else 2.0**-100
+    else:
+        scale = 2.0 ** round(math.log2(scale))
+    q = qk.random(16, rng=4).astype(dtype)
+    big = (q.astype(np.float64) * scale).astype(dtype)
+    v = np.random.default_rng(5).normal(size=(300, 3)).astype(dtype)
+    np.testing.assert_array_equal(qk.rotate(big[0], v), qk.rotate(q[0], v))
+    for a, b in zip(qk.to_axis_angle(big), qk.to_axis_angle(q), strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=tol(dtype))
+    np.testing.assert_allclose(qk.to_rotvec(big), qk.to_rotvec(q), rtol=0, atol=tol(dtype))
+    np.testing.assert_allclose(qk.angle(big), qk.angle(q), rtol=0, atol=tol(dtype))
+    np.testing.assert_allclose(qk.angle_between(big, big[::-1]), qk.angle_between(q, q[::-1]),
+                               rtol=0, atol=tol(dtype))  # fmt: skip

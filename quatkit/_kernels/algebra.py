@@ -216,7 +216,7 @@ def power(a, t, out):
 def angle(a, out):
     bad = 0
     for i in prange(out.shape[0]):
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+        p = pow2_scaled((a[i, 0], a[i, 1], a[i, 2], a[i, 3]))  # any norm but 0 and inf
         if not valid_rotation(p):
             bad += 1
         out[i] = qangle(p)
@@ -229,8 +229,8 @@ def angle_between(a, b, out):
     bad = 0
     for n in prange(out.shape[0]):
         i, j = n * sa, n * sb
-        p = (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
-        q = (b[j, 0], b[j, 1], b[j, 2], b[j, 3])
+        p = pow2_scaled((a[i, 0], a[i, 1], a[i, 2], a[i, 3]))  # any norm but 0 and inf
+        q = pow2_scaled((b[j, 0], b[j, 1], b[j, 2], b[j, 3]))
         if not (valid_rotation(p) and valid_rotation(q)):
             bad += 1
         out[n] = qangle(qmul(qconj(p), q))

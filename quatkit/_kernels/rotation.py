@@ -10,7 +10,7 @@ from numba import prange
 from ._jit import batch, scalar, serial
 from ._layout import row_step as _step
 from ._mathfn import atan2, sincos
-from ._scalar import finite3, qrotate, valid_rotation
+from ._scalar import finite3, pow2_scaled, qrotate, valid_rotation
 from ._store import BLOCK, fence, put
 
 
@@ -257,7 +257,8 @@ def to_rotvec(q, out, scale):
     the output unit."""
     bad = 0
     for i in prange(out.shape[0]):
-        x, y, z, w = float(q[i, 0]), float(q[i, 1]), float(q[i, 2]), float(q[i, 3])
+        # scaled exactly first: any norm but 0 and inf is a rotation
+        x, y, z, w = pow2_scaled((q[i, 0], q[i, 1], q[i, 2], q[i, 3]))
         if not valid_rotation((x, y, z, w)):
             bad += 1
         if w < 0.0:
@@ -299,7 +300,8 @@ def to_axis_angle(q, axis, ang, scale):
     """Unit axis and angle in [0, π]; the identity gets the x axis."""
     bad = 0
     for i in prange(ang.shape[0]):
-        x, y, z, w = float(q[i, 0]), float(q[i, 1]), float(q[i, 2]), float(q[i, 3])
+        # scaled exactly first: any norm but 0 and inf is a rotation
+        x, y, z, w = pow2_scaled((q[i, 0], q[i, 1], q[i, 2], q[i, 3]))
         if not valid_rotation((x, y, z, w)):
             bad += 1
         if w < 0.0:
