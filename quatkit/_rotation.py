@@ -89,8 +89,11 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
             if n < PARALLEL_THRESHOLD and (q2 is q or n < _ONE_MIN):  # one call inlined
                 if n:
                     if _k.rotate_paired_small(q2, v2, o2, -1.0 if inverse else 1.0):
-                        raise_bad_quat(q2, "q")  # raises when q is the bad one
-                        raise_nonfinite(v2, "v")
+                        q3 = _rescaled(q2, v2, o2)
+                        if q3 is None or _k.rotate_paired_small(q3, v2, o2, -1.0 if inverse
+                                                                else 1.0):  # fmt: skip
+                            raise_bad_quat(q2, "q")  # raises when q is the bad one
+                            raise_nonfinite(v2, "v")
             else:
                 _rotate(q2, v2, o2, n, q2 is not q and n >= _ONE_MIN, inverse)
             return o
@@ -128,14 +131,34 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         of = out.reshape(-1)
         nt = stream_flag(of.nbytes, of, (q, v))
         if _k.rotate_pairs.parallel(q.reshape(-1), v.reshape(-1), of, sign, nt):
-            raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
-            raise_nonfinite(vr, "v")
+            q2 = _rescaled(q, v, out)
+            if q2 is None or _k.rotate_pairs.parallel(q2.reshape(-1), v.reshape(-1), of, sign, nt):
+                raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
+                raise_nonfinite(vr, "v")
         return
     badq, badv = _k.rotate_paired.pick(n)(q, v, out, sign)
+    if badq:
+        q2 = _rescaled(q, v, out)
+        if q2 is not None:
+            badq, badv = _k.rotate_paired.pick(n)(q2, v, out, sign)
     if badq:
         raise_bad_quat(qr, "q")
     if badv:
         raise_nonfinite(vr, "v")
+
+
+def _rescaled(q: np.ndarray, v: np.ndarray, out: np.ndarray):
+    """After a pairwise rotation reported bad quaternions: ``q`` with every row scaled
+    exactly by a power of two (largest component in [0.5, 1)) when that rescues them all
+    (norms like 1e-200 or 1e200, whose squares under- or overflow), so the caller can run
+    again; None when some are zero or not finite, or when ``out`` overlaps ``v`` (its
+    vectors are already overwritten). The cost is paid only on this error path."""
+    if np.may_share_memory(out, v) or not np.isfinite(q).all():
+        return None
+    top = np.abs(q).max(axis=-1, keepdims=True)
+    if not (top > 0).all():
+        return None
+    return np.ldexp(q, -np.frexp(top)[1]).astype(q.dtype)
 
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
