@@ -63,7 +63,8 @@ def test_missing_optional_package_is_exit_2(monkeypatch, capsys):
         raise ModuleNotFoundError("Reading .las needs 'laspy': pip install it", name="laspy")
 
     assert main(_with_run(monkeypatch, needs)) == 2
-    assert capsys.readouterr().err == "quatkit rotate: error: Reading .las needs 'laspy': pip install it\n"
+    want = "quatkit rotate: error: Reading .las needs 'laspy': pip install it\n"
+    assert capsys.readouterr().err == want
 
 
 def test_warnings_become_a_note_or_part_of_the_message(monkeypatch, capsys):

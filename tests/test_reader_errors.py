@@ -2,7 +2,6 @@
 allocating what a header claims, and reads what is valid but unusual."""
 
 import json
-import os
 import struct
 import zipfile
 
@@ -87,7 +86,8 @@ def test_fortran_flag_on_records_is_c_order(tmp_path):
     rec = np.zeros(3, [("x", "<f8"), ("y", "<f8"), ("z", "<f8")])
     rec["x"] = [1, 2, 3]
     np.save(tmp_path / "r.npy", rec)
-    b = (tmp_path / "r.npy").read_bytes().replace(b"'fortran_order': False", b"'fortran_order': True ")
+    b = (tmp_path / "r.npy").read_bytes()
+    b = b.replace(b"'fortran_order': False", b"'fortran_order': True ")
     (tmp_path / "r.npy").write_bytes(b)
     np.testing.assert_array_equal(read_points(str(tmp_path / "r.npy"))[:, 0], [1, 2, 3])
 

@@ -11,12 +11,12 @@ from ._jit import batch, scalar
 from ._layout import row_step as _step
 from ._scalar import (
     finite4,
+    pow2_scaled,
     qangle,
     qconj,
     qexp,
     qlog,
     qmul,
-    pow2_scaled,
     qpow,
     valid_rotation,
 )

@@ -26,7 +26,6 @@ from __future__ import annotations
 import numpy as np
 
 from .._npyread import read_npz_arrays
-
 from ._io import atomic_open, error, reading
 from .clip import Clip, Joint, Track, TranslationTrack
 

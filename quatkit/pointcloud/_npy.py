@@ -17,6 +17,7 @@ import zipfile
 
 import numpy as np
 
+from .._npyread import open_zip, read_header, zip_errors
 from ._base import (
     F64,
     POSITION,
@@ -30,7 +31,6 @@ from ._base import (
     record_out_dtype,
     xyz,
 )
-from .._npyread import open_zip, read_header, zip_errors
 from ._files import preallocate, read_exact
 
 POINT_KEYS = ("points", "xyz", "positions", "vertices")
@@ -280,7 +280,8 @@ class NpzSource(Source):
 
     def point_chunks(self, chunk: int):
         a = self.arrays[self.key]
-        with zip_errors(f"{self.path!r}"), self._z.open(self.infos[self.names.index(self.key)]) as f:
+        info = self.infos[self.names.index(self.key)]
+        with zip_errors(f"{self.path!r}"), self._z.open(info) as f:
             f.read(a.offset)
             for arr in a.chunks(f, chunk, rewind=False):
                 yield xyz(arr, POSITION) if arr.dtype.names else arr
