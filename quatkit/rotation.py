@@ -119,13 +119,33 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         if run(_k.rotate_one, n, m, z, z, False, readonly(v), out, stream(out, (v,))):
             raise_nonfinite(vr, "v")
         return
-    if rows(_k.rotate_paired, n, (q, v), out, -1.0 if inverse else 1.0):
-        raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
-        raise_nonfinite(vr, "v")
+    sign = -1.0 if inverse else 1.0
+    if rows(_k.rotate_paired, n, (q, v), out, sign):
+        q2 = _rescaled(q, v, out)
+        if q2 is None or rows(_k.rotate_paired, n, (q2, v), out, sign):
+            raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
+            raise_nonfinite(vr, "v")
+
+
+def _rescaled(q: np.ndarray, v: np.ndarray, out: np.ndarray):
+    """After a pairwise rotation reported bad quaternions: ``q`` with every row scaled
+    exactly by a power of two (largest component in [0.5, 1)) when that rescues them all
+    (norms like 1e-200 or 1e200, whose squares under- or overflow), so the caller can run
+    again; None when some are zero or not finite, or when ``out`` overlaps ``v`` (its
+    vectors are already overwritten). The cost is paid only on this error path."""
+    if np.may_share_memory(out, v) or not np.isfinite(q).all():
+        return None
+    top = np.abs(q).max(axis=-1, keepdims=True)
+    if not (top > 0).all():
+        return None
+    return np.ldexp(q, -np.frexp(top)[1]).astype(q.dtype)
 
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
     m = np.empty((1, 3, 3), dt)
+    top = float(np.abs(q).max())
+    if 0.0 < top < np.inf:  # an exact power-of-two scaling: norms of 1e-200 or 1e200 work
+        q = np.ldexp(q, -np.frexp(top)[1]).astype(q.dtype)
     if run(_k.to_matrix, 1, q.reshape(1, 4), m, None):
         raise_bad_quat(q, "q")
     return m[0]

@@ -12,6 +12,7 @@ from ._layout import put4, row4
 from ._layout import row_step as _step
 from ._scalar import (
     finite4,
+    pow2_scaled,
     qangle,
     qconj,
     qexp,
@@ -130,10 +131,21 @@ def normalize(a, out):
     bad = 0
     for i in prange(out.shape[0]):
         x, y, z, w = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
-        if not valid_rotation((x, y, z, w)):
-            bad += 1
+        n2 = x * x + y * y + z * z + w * w
+        if not (n2 > 1e-30 and n2 < 1e30):
+            # squares that under- or overflow (a norm of 1e-200 or 1e200): divide by the
+            # largest component first; only zero and non-finite input is refused
+            s = pow2_scaled((x, y, z, w))
+            if not valid_rotation(s):
+                bad += 1
+            k64 = 1.0 / math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + s[3] * s[3])
+            out[i, 0] = s[0] * k64
+            out[i, 1] = s[1] * k64
+            out[i, 2] = s[2] * k64
+            out[i, 3] = s[3] * k64
+            continue
         # one division, four products: within 1 ulp of dividing each component
-        k = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+        k = 1.0 / math.sqrt(n2)
         out[i, 0] = x * k
         out[i, 1] = y * k
         out[i, 2] = z * k
@@ -198,7 +210,7 @@ def power(a, t, out):
 def angle(a, out):
     bad = 0
     for i in prange(out.shape[0]):
-        p = row4(a, i)
+        p = pow2_scaled(row4(a, i))  # any norm but 0 and inf
         if not valid_rotation(p):
             bad += 1
         out[i] = qangle(p)
@@ -211,8 +223,8 @@ def angle_between(a, b, out):
     bad = 0
     for n in prange(out.shape[0]):
         i, j = n * sa, n * sb
-        p = row4(a, i)
-        q = row4(b, j)
+        p = pow2_scaled(row4(a, i))  # any norm but 0 and inf
+        q = pow2_scaled(row4(b, j))
         if not (valid_rotation(p) and valid_rotation(q)):
             bad += 1
         out[n] = qangle(qmul(qconj(p), q))

@@ -1,12 +1,12 @@
 """File plumbing shared by the clip formats: errors that name the file; files are
-written through :func:`quatkit._atomic.atomic_open`."""
+written through :func:`quatkit._files.atomic_open`."""
 
 from __future__ import annotations
 
 import contextlib
 import os
 
-from .._atomic import atomic_open
+from .._files import atomic_open
 
 __all__ = ["ClipFileError", "reading", "atomic_open", "file_size"]
 

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .._atomic import atomic_open
+from .._files import atomic_open
 
 __all__ = [
     "SCHEMA",
@@ -207,7 +207,7 @@ def validate_doc(doc) -> dict:
 
 
 def write_json(doc: dict, path) -> str:
-    """Write ``doc`` to ``path`` atomically (:func:`quatkit._atomic.atomic_open`)."""
+    """Write ``doc`` to ``path`` atomically (:func:`quatkit._files.atomic_open`)."""
     path = os.fspath(path)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     with atomic_open(path, "w", encoding="utf-8") as f:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from .._atomic import atomic_path
+from .._files import atomic_path
 from .harness import Regression
 
 __all__ = ["header", "table", "format_time", "compare_table", "plot", "PlotUnavailable"]

@@ -8,7 +8,7 @@ import os
 import sys
 import time
 
-from .._atomic import atomic_path
+from .._files import atomic_path
 
 FORMATS = {
     ".npy": "npy",
@@ -57,7 +57,7 @@ def check_paths(src: str, dst: str, force: bool) -> None:
 
 def atomic_output(path: str, force: bool):
     """A temporary path in the output's folder that becomes ``path`` on success
-    (:func:`quatkit._atomic.atomic_path`); without ``force`` a file that appeared under
+    (:func:`quatkit._files.atomic_path`); without ``force`` a file that appeared under
     ``path`` meanwhile is not replaced."""
     return atomic_path(path, overwrite=force)
 

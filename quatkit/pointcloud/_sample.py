@@ -11,7 +11,7 @@ import os
 
 import numpy as np
 
-from .._atomic import atomic_open
+from .._files import atomic_open
 from ._ply_header import Element, Prop, header_bytes
 
 _SAMPLE = os.path.join(os.path.dirname(os.path.dirname(__file__)), "data", "sample_cloud.ply")
