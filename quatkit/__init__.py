@@ -91,3 +91,22 @@ __all__ = [
     "angular_velocity",
     "integrate",
 ]
+
+# entry points behind the scipy-compatible layer (quatkit.scipy)
+from ._align import align_vectors as align_vectors  # noqa: E402
+from ._davenport import from_davenport as from_davenport  # noqa: E402
+from ._davenport import to_davenport as to_davenport  # noqa: E402
+from ._mean import approx_equal as approx_equal  # noqa: E402
+from ._mean import mean as mean  # noqa: E402
+from ._mrp import from_mrp as from_mrp  # noqa: E402
+from ._mrp import to_mrp as to_mrp  # noqa: E402
+
+__all__ += [
+    "align_vectors",
+    "from_davenport",
+    "to_davenport",
+    "approx_equal",
+    "mean",
+    "from_mrp",
+    "to_mrp",
+]

@@ -1,0 +1,165 @@
+"""Davenport angles: rotations about three arbitrary axes, each orthogonal to the next
+(Euler angles are the case of coordinate axes); as scipy's ``from_davenport`` /
+``as_davenport``. Angles come back in ``[-π, π)``; at gimbal lock (middle angle within
+1e-7 of its singular values) the third angle is set to zero."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from ._euler import GimbalLockWarning
+from ._kernels import davenport as _k
+from ._validate import as_float, as_quat, raise_bad_quat, raise_nonfinite
+
+__all__ = ["from_davenport", "to_davenport"]
+
+_F64 = np.dtype(np.float64)
+
+
+def _run(kernel, n, *args):
+    return kernel.pick(n)(*args)
+
+
+def _extrinsic(order) -> bool:
+    if order in ("e", "extrinsic"):
+        return True
+    if order in ("i", "intrinsic"):
+        return False
+    raise ValueError(
+        "order should be 'e'/'extrinsic' for extrinsic sequences or 'i'/'intrinsic' for "
+        f"intrinsic sequences, got {order}"
+    )
+
+
+def _unit_axes(axes: np.ndarray, k: int | None) -> np.ndarray:
+    """Normalised ``(..., k, 3)`` axes, consecutive ones orthogonal (to 1e-7)."""
+    if axes.ndim == 0 or axes.shape[-1] != 3:
+        raise ValueError("Axes must be vectors of length 3.")
+    axes = np.atleast_2d(axes)
+    num = axes.shape[-2]
+    if k is not None and num != k:
+        raise ValueError(f"Expected {k} axes, got {num}.")
+    if not 1 <= num <= 3:
+        raise ValueError(f"Expected up to 3 axes, got {num}")
+    axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
+    for j in range(num - 1):
+        if (np.abs(np.einsum("...i,...i->...", axes[..., j, :], axes[..., j + 1, :])) > 1e-7).any():
+            raise ValueError("Consecutive axes must be orthogonal.")
+    return axes
+
+
+def prepare_from_davenport(axes, order, angles, degrees: bool, strict: bool = False) -> np.ndarray:
+    """float64 quaternions from float64 ``axes`` and ``angles`` (scipy's rules); with
+    ``strict``, non-finite angles are refused."""
+    extrinsic = _extrinsic(order)
+    ax = _unit_axes(axes, None)
+    an = np.atleast_1d(angles)
+    k = ax.shape[-2]
+    try:
+        bshape = np.broadcast_shapes(ax.shape[:-2], an.shape[:-1])
+        ok = an.shape[-1] == k
+    except ValueError:
+        ok = False
+    if not ok:
+        raise ValueError(
+            f"Expected `angles` to match number of axes, got {an.shape} angles and "
+            f"{ax.shape} axes."
+        )
+    n = int(np.prod(bshape))
+    ax3 = ax.reshape(-1, k, 3) if ax.shape[:-2] in ((), bshape) else \
+        np.ascontiguousarray(np.broadcast_to(ax, bshape + (k, 3))).reshape(-1, k, 3)  # fmt: skip
+    an2 = np.ascontiguousarray(np.broadcast_to(an, bshape + (k,))).reshape(n, k)
+    out = np.empty((n, 4), _F64)
+    if n:
+        bad = _run(_k.from_davenport, n, ax3, an2, extrinsic, math.pi / 180 if degrees else 1.0, out)
+        if bad and strict:
+            raise_nonfinite(an2, "angles")
+    return out.reshape(bshape + (4,))
+
+
+def davenport_angles(q, axes, order, degrees: bool, strict: bool = False):
+    """float64 angles ``(..., 3)`` of float64 unit ``q`` and the gimbal-locked count."""
+    extrinsic = _extrinsic(order)
+    if axes.ndim < 2 or axes.shape[-2] != 3:
+        raise ValueError(f"Expected 3 axes, got {axes.shape[-2] if axes.ndim >= 2 else 1}.")
+    ax = _unit_axes(axes, 3)
+    try:
+        bshape = np.broadcast_shapes(ax.shape[:-2], q.shape[:-1])
+    except ValueError:
+        raise ValueError(
+            f"Expected `axes` to match number of rotations, got {axes.shape} axes and "
+            f"{q.shape} rotations."
+        ) from None
+    n = int(np.prod(bshape))
+    ax3 = ax.reshape(-1, 3, 3) if ax.shape[:-2] in ((), bshape) else \
+        np.ascontiguousarray(np.broadcast_to(ax, bshape + (3, 3))).reshape(-1, 3, 3)  # fmt: skip
+    q2 = q.reshape(-1, 4) if q.shape[:-1] == bshape else \
+        np.ascontiguousarray(np.broadcast_to(q, bshape + (4,))).reshape(-1, 4)  # fmt: skip
+    out = np.empty((n, 3), _F64)
+    locked = 0
+    if n:
+        if strict:
+            n2 = np.einsum("ij,ij->i", q2, q2)
+            if not (np.isfinite(n2).all() and (n2 > 0).all()):
+                raise_bad_quat(q, "q")
+            q2 = q2 / np.sqrt(n2)[:, None]
+        locked = _run(_k.to_davenport, n, q2, ax3, extrinsic, 180 / math.pi if degrees else 1.0, out)
+    return out.reshape(bshape + (3,)), locked
+
+
+def from_davenport(axes, order: str, angles, degrees: bool = False) -> np.ndarray:
+    """Rotations about 1 to 3 ``axes`` by ``angles``, composed in order.
+
+    Parameters
+    ----------
+    axes : array_like, shape (3,) or (..., k, 3)
+        Rotation axes (normalised here); each orthogonal to the next.
+    order : {'e', 'extrinsic', 'i', 'intrinsic'}
+        Extrinsic: every rotation about the fixed frame; intrinsic: about the moving one.
+    angles : array_like, shape (..., k)
+        Finite angles, radians unless ``degrees``.
+
+    Returns
+    -------
+    ndarray, shape (..., 4), float64
+
+    Examples
+    --------
+    >>> ex = np.eye(3)
+    >>> q = from_davenport(ex, 'e', [0.1, 0.2, 0.3])
+    >>> bool(np.allclose(q, from_euler('xyz', [0.1, 0.2, 0.3])))
+    True
+    """
+    ax = as_float(axes, "axes").astype(_F64, copy=False)
+    an = as_float(angles, "angles").astype(_F64, copy=False)
+    if not np.isfinite(ax).all():
+        raise_nonfinite(ax, "axes")
+    return prepare_from_davenport(ax, order, an, degrees, strict=True)
+
+
+def to_davenport(q, axes, order: str, degrees: bool = False, *, warn: bool = True) -> np.ndarray:
+    """Davenport angles ``(..., 3)`` of ``q/‖q‖`` about three ``axes`` ``(..., 3, 3)``.
+
+    The first and third angles are in ``[-π, π)``, the middle one in an interval of
+    length π set by the angle between the first and third axes. ``warn`` emits a
+    :class:`GimbalLockWarning` when an element is at gimbal lock.
+
+    Examples
+    --------
+    >>> q = from_euler('xyz', [0.1, 0.2, 0.3])
+    >>> np.round(to_davenport(q, np.eye(3), 'e'), 12)
+    array([0.1, 0.2, 0.3])
+    """
+    qa = as_quat(q, "q").astype(_F64, copy=False)
+    ax = as_float(axes, "axes").astype(_F64, copy=False)
+    out, locked = davenport_angles(qa, ax, order, degrees, strict=True)
+    if warn and locked:
+        warnings.warn(
+            f"Gimbal lock detected in {locked} rotation(s): the third angle is set to zero.",
+            GimbalLockWarning,
+            stacklevel=2,
+        )
+    return out

@@ -1,0 +1,169 @@
+"""Batch loops for the scipy-compatible layer (:mod:`quatkit.scipy`).
+
+They follow scipy's NaN semantics: nothing is refused here. Loops that must report
+something to the caller return a count; the caller decides what it means.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from ._jit import batch, serial
+from ._layout import row_step as _step
+from ._mathfn import atan2, atan2_into, sincos
+from ._scalar import qmul, qrotate
+from ._store import BLOCK, fence, put
+
+
+@batch
+def normalize_rows(a, out):
+    """``out[i] = a[i] / ‖a[i]‖``; returns how many rows have no positive norm (zero or
+    NaN: scipy's "zero norm" error). Rows with an infinite component become NaN."""
+    bad = 0
+    for i in prange(out.shape[0]):
+        x, y, z, w = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
+        n = math.sqrt(x * x + y * y + z * z + w * w)
+        if not n > 0.0:
+            bad += 1
+        out[i, 0] = x / n
+        out[i, 1] = y / n
+        out[i, 2] = z / n
+        out[i, 3] = w / n
+    return bad
+
+
+@batch
+def compose(a, b, out, stream):
+    """``out[n] = normalise(a[n] ⊗ b[n])`` (scipy's ``Ra * Rb`` renormalises its product);
+    ``a`` or ``b`` may be a batch of one (broadcast)."""
+    sa, sb = _step(a), _step(b)
+    total = out.shape[0]
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        for n in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
+            i, j = n * sa, n * sb
+            r = qmul((a[i, 0], a[i, 1], a[i, 2], a[i, 3]), (b[j, 0], b[j, 1], b[j, 2], b[j, 3]))
+            s = 1.0 / math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
+            put(out, (n, 0), r[0] * s, stream)
+            put(out, (n, 1), r[1] * s, stream)
+            put(out, (n, 2), r[2] * s, stream)
+            put(out, (n, 3), r[3] * s, stream)
+        fence(stream)
+    return 0
+
+
+@serial
+def rotate1(q, v, out, sign):
+    """One vector by one unit quaternion, 1-D arrays (the one-element ``apply``)."""
+    r = qrotate((q[0], q[1], q[2], sign * q[3]), (v[0], v[1], v[2]))
+    out[0] = r[0]
+    out[1] = r[1]
+    out[2] = r[2]
+
+
+@batch
+def magnitude(q, out):
+    """``out[i] = 2 atan2(‖v‖, |w|)`` as scipy's ``magnitude``, by blocks so that the
+    arc tangent pass vectorises."""
+    total = out.shape[0]
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        ys = np.empty(hi - lo)
+        xs = np.empty(hi - lo)
+        for i in range(lo, hi):
+            x, y, z = q[i, 0], q[i, 1], q[i, 2]
+            ys[i - lo] = math.sqrt(x * x + y * y + z * z)
+            xs[i - lo] = abs(q[i, 3])
+        o = out[lo:hi]
+        atan2_into(ys, xs, o)
+        for i in range(hi - lo):
+            o[i] = 2.0 * o[i]
+    return 0
+
+
+@batch
+def inverse_unit(q, out):
+    """scipy's ``inv``: ``(−x, −y, −z, w)`` (unit quaternions)."""
+    total = out.shape[0]
+    for i in prange(total):
+        out[i, 0] = -q[i, 0]
+        out[i, 1] = -q[i, 1]
+        out[i, 2] = -q[i, 2]
+        out[i, 3] = q[i, 3]
+    return 0
+
+
+@batch
+def slerp_keys(times, keys, rotvecs, t, out):
+    """scipy's ``Slerp(times, keys)(t)``: for each ``t[n]`` the segment ``i`` with
+    ``times[i] < t <= times[i+1]`` (``i = 0`` at ``times[0]``), then
+    ``keys[i] ⊗ exp(α rotvecs[i] / 2)``, normalised, ``α`` the fraction of the segment.
+    Returns how many ``t`` lie outside ``[times[0], times[-1]]`` (or are NaN)."""
+    nk = times.shape[0]
+    t0 = times[0]
+    t1 = times[nk - 1]
+    bad = 0
+    for n in prange(out.shape[0]):
+        x = t[n]
+        if not (x >= t0 and x <= t1):
+            bad += 1
+            out[n, 0] = math.nan
+            out[n, 1] = math.nan
+            out[n, 2] = math.nan
+            out[n, 3] = math.nan
+            continue
+        lo = 0
+        hi = nk
+        while lo < hi:  # how many times are < x (numpy's searchsorted, side='left')
+            mid = (lo + hi) >> 1
+            if times[mid] < x:
+                lo = mid + 1
+            else:
+                hi = mid
+        i = lo - 1 if lo > 0 else 0
+        a = (x - times[i]) / (times[i + 1] - times[i])
+        rx, ry, rz = a * rotvecs[i, 0], a * rotvecs[i, 1], a * rotvecs[i, 2]
+        th = math.sqrt(rx * rx + ry * ry + rz * rz)
+        sh, ch = sincos(0.5 * th)
+        if th <= 1e-3:
+            t2 = th * th
+            k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
+        else:
+            k = sh / th
+        r = qmul((keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]), (k * rx, k * ry, k * rz, ch))
+        s = 1.0 / math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
+        out[n, 0] = r[0] * s
+        out[n, 1] = r[1] * s
+        out[n, 2] = r[2] * s
+        out[n, 3] = r[3] * s
+    return bad
+
+
+@batch
+def power_rotvec(q, n, out):
+    """scipy's ``r ** n`` for ``n`` not in {-1, 0, 1}: ``from_rotvec(n · as_rotvec(q))``."""
+    for i in prange(out.shape[0]):
+        x, y, z, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+        if w < 0.0:
+            x, y, z, w = -x, -y, -z, -w
+        r = math.sqrt(x * x + y * y + z * z)
+        if r > 0.0:
+            k = n * 2.0 * atan2(r, w) / r
+        else:
+            k = n * 2.0 / w
+        vx, vy, vz = k * x, k * y, k * z
+        th = math.sqrt(vx * vx + vy * vy + vz * vz)
+        sh, ch = sincos(0.5 * th)
+        if th <= 1e-3:
+            t2 = th * th
+            c = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
+        else:
+            c = sh / th
+        out[i, 0] = c * vx
+        out[i, 1] = c * vy
+        out[i, 2] = c * vz
+        out[i, 3] = ch
+    return 0
