@@ -110,3 +110,8 @@ __all__ += [
     "from_mrp",
     "to_mrp",
 ]
+
+# rigid transforms (rotation + translation): functions in the ``quatkit.rigid`` namespace
+from . import rigid as rigid  # noqa: E402
+
+__all__ += ["rigid"]
