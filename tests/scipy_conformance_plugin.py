@@ -19,7 +19,27 @@ import quatkit.scipy as _qs
 
 NAMES = ("Rotation", "Slerp", "RotationSpline", "RigidTransform")
 SWAPPED = tuple(n for n in NAMES if hasattr(_qs, n))
+
+
+
+def _share_capabilities(ours, theirs) -> None:
+    """scipy's test modules look up each method they test in scipy's array-API
+    capabilities table (test metadata: which backends to skip); give quatkit's methods
+    the entries of scipy's methods of the same name."""
+    from scipy._lib._array_api import xp_capabilities_table as table
+
+    for name in dir(theirs):
+        try:
+            key = getattr(theirs, name)
+            cap = table[key]
+        except (KeyError, TypeError, AttributeError):
+            continue
+        if hasattr(ours, name):
+            table[getattr(ours, name)] = cap
+
+
 for _n in SWAPPED:
+    _share_capabilities(getattr(_qs, _n), getattr(_sst, _n))
     setattr(_sst, _n, getattr(_qs, _n))
 
 _outcomes: dict[str, str] = {}

@@ -61,6 +61,7 @@ def run(tmp_path_factory):
     cmd = [
         sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
         "-p", "scipy_conformance_plugin", "-W", "ignore::DeprecationWarning",
+        f"--rootdir={Path(scipy.__file__).resolve().parent.parent}",
         "--pyargs", *[f"scipy.spatial.transform.tests.{m}" for m in present],
     ]  # fmt: skip
     proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=600)

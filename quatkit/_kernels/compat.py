@@ -143,7 +143,7 @@ def slerp_keys(times, keys, rotvecs, t, out):
 
 
 @batch
-def power_rotvec(q, n, out):
+def power_rotvec(q, out, n):
     """scipy's ``r ** n`` for ``n`` not in {-1, 0, 1}: ``from_rotvec(n · as_rotvec(q))``."""
     for i in prange(out.shape[0]):
         x, y, z, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
@@ -166,4 +166,26 @@ def power_rotvec(q, n, out):
         out[i, 1] = c * vy
         out[i, 2] = c * vz
         out[i, 3] = ch
+    return 0
+
+
+@batch
+def to_rotvec(q, out, scale):
+    """scipy's ``as_rotvec`` formula (angle ``θ = 2 atan2(‖v‖, w)`` of the sign with
+    ``w ≥ 0``, then ``θ / sin(θ/2)``, a series below 1e-3), so that results agree with
+    scipy's to the last bit in most cases."""
+    for i in prange(out.shape[0]):
+        x, y, z, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+        if w < 0.0 or (w == 0.0 and (x < 0.0 or (x == 0.0 and (y < 0.0 or (y == 0.0 and z < 0.0))))):
+            x, y, z, w = -x, -y, -z, -w
+        th = 2.0 * atan2(math.sqrt(x * x + y * y + z * z), w)
+        if th <= 1e-3:
+            t2 = th * th
+            k = 2.0 + t2 / 12.0 + 7.0 * t2 * t2 / 2880.0
+        else:
+            k = th / sincos(0.5 * th)[0]
+        k *= scale
+        out[i, 0] = k * x
+        out[i, 1] = k * y
+        out[i, 2] = k * z
     return 0

@@ -165,7 +165,7 @@ def from_rotvec(rv: np.ndarray, scale: float) -> np.ndarray:
 
 
 def to_rotvec(q: np.ndarray, scale: float) -> np.ndarray:
-    return unary(_kr.to_rotvec, q, 4, (3,), scale)[0]
+    return unary(_kc.to_rotvec, q, 4, (3,), scale)[0]
 
 
 def from_mrp(p: np.ndarray) -> np.ndarray:

@@ -143,8 +143,8 @@ class Rotation:
 
     # ------------------------------------------------------------------ constructors
 
-    @classmethod
-    def from_quat(cls, quat, *, scalar_first: bool = False) -> "Rotation":
+    @staticmethod
+    def from_quat(quat, *, scalar_first: bool = False) -> "Rotation":
         """Rotations from quaternions ``(..., 4)``, normalised (scalar last unless
         ``scalar_first``). A zero or NaN quaternion is a ``ValueError``.
 
@@ -158,10 +158,10 @@ class Rotation:
             raise ValueError(f"Expected `quat` to have shape (..., 4), got {q.shape}.")
         if scalar_first:
             q = np.roll(q, -1, axis=-1)
-        return cls._wrap(_ops.normalize(q))
+        return Rotation._wrap(_ops.normalize(q))
 
-    @classmethod
-    def from_matrix(cls, matrix, *, assume_valid: bool = False) -> "Rotation":
+    @staticmethod
+    def from_matrix(matrix, *, assume_valid: bool = False) -> "Rotation":
         """Rotations from ``(..., 3, 3)`` matrices; matrices that are not orthogonal are
         replaced by the nearest rotation matrix, a determinant ≤ 0 is a ``ValueError``;
         ``assume_valid=True`` skips both checks.
@@ -176,10 +176,10 @@ class Rotation:
             raise ValueError(
                 f"Expected `matrix` to have shape (3, 3) or (N, 3, 3), got {m.shape}"
             )
-        return cls._wrap(_ops.from_matrix(m, assume_valid))
+        return Rotation._wrap(_ops.from_matrix(m, assume_valid))
 
-    @classmethod
-    def from_rotvec(cls, rotvec, degrees: bool = False) -> "Rotation":
+    @staticmethod
+    def from_rotvec(rotvec, degrees: bool = False) -> "Rotation":
         """Rotations from rotation vectors ``(..., 3)`` (axis × angle).
 
         Examples
@@ -190,10 +190,10 @@ class Rotation:
         rv = _f64(rotvec)
         if rv.ndim == 0 or rv.shape[-1] != 3:
             raise ValueError(_shape_msg("rot_vec", rv.shape, 3))
-        return cls._wrap(_ops.from_rotvec(rv, _DEG if degrees else 1.0))
+        return Rotation._wrap(_ops.from_rotvec(rv, _DEG if degrees else 1.0))
 
-    @classmethod
-    def from_mrp(cls, mrp) -> "Rotation":
+    @staticmethod
+    def from_mrp(mrp) -> "Rotation":
         """Rotations from modified Rodrigues parameters ``(..., 3)``.
 
         Examples
@@ -204,10 +204,10 @@ class Rotation:
         p = _f64(mrp)
         if p.ndim == 0 or p.shape[-1] != 3:
             raise ValueError(_shape_msg("mrp", p.shape, 3))
-        return cls._wrap(_ops.from_mrp(p))
+        return Rotation._wrap(_ops.from_mrp(p))
 
-    @classmethod
-    def from_euler(cls, seq: str, angles, degrees: bool = False) -> "Rotation":
+    @staticmethod
+    def from_euler(seq: str, angles, degrees: bool = False) -> "Rotation":
         """Rotations from Euler angles: ``seq`` of 1 to 3 axes, ``'xyz'`` extrinsic,
         ``'XYZ'`` intrinsic; ``angles`` ``(..., len(seq))`` (a scalar or ``(1,)`` for a
         single one-axis rotation).
@@ -227,10 +227,10 @@ class Rotation:
                 f"specified, got {a.shape[-1]}."
             )
         q = _ops.from_euler(a, np.array(axes, np.int64), intrinsic, _DEG if degrees else 1.0)
-        return cls._wrap(q)
+        return Rotation._wrap(q)
 
-    @classmethod
-    def from_davenport(cls, axes, order: str, angles, degrees: bool = False) -> "Rotation":
+    @staticmethod
+    def from_davenport(axes, order: str, angles, degrees: bool = False) -> "Rotation":
         """Rotations about 1 to 3 ``axes`` (consecutive ones orthogonal) by ``angles``,
         ``order`` ``'e'``/``'extrinsic'`` or ``'i'``/``'intrinsic'``.
 
@@ -244,10 +244,10 @@ class Rotation:
         from .._davenport import prepare_from_davenport
 
         q = prepare_from_davenport(_f64(axes), order, _f64(angles), degrees)
-        return cls._wrap(q)
+        return Rotation._wrap(q)
 
-    @classmethod
-    def identity(cls, num: int | None = None, *, shape=None) -> "Rotation":
+    @staticmethod
+    def identity(num: int | None = None, *, shape=None) -> "Rotation":
         """The identity rotation: single, ``num`` of them, or of batch ``shape``.
 
         Examples
@@ -256,7 +256,7 @@ class Rotation:
         array([[0., 0., 0., 1.],
                [0., 0., 0., 1.]])
         """
-        return cls._wrap(_identity(_batch(num, shape)))
+        return Rotation._wrap(_identity(_batch(num, shape)))
 
     @staticmethod
     @_transition_to_rng("random_state", position_num=2)
@@ -273,8 +273,8 @@ class Rotation:
         sample = check_random_state(rng).normal(size=bshape + (4,))
         return Rotation._wrap(_ops.normalize(sample))
 
-    @classmethod
-    def concatenate(cls, rotations) -> "Rotation":
+    @staticmethod
+    def concatenate(rotations) -> "Rotation":
         """One object holding all ``rotations`` (Rotation objects, single or 1-D).
 
         Examples
@@ -283,14 +283,14 @@ class Rotation:
         (3,)
         """
         if isinstance(rotations, Rotation):
-            return cls._wrap(rotations._quat.copy())
+            return Rotation._wrap(rotations._quat.copy())
         rotations = list(rotations)
         if not all(isinstance(x, Rotation) for x in rotations):
             raise TypeError("input must contain Rotation objects only")
-        return cls._wrap(np.concatenate([np.atleast_2d(x._quat) for x in rotations]))
+        return Rotation._wrap(np.concatenate([np.atleast_2d(x._quat) for x in rotations]))
 
-    @classmethod
-    def align_vectors(cls, a, b, weights=None, return_sensitivity: bool = False):
+    @staticmethod
+    def align_vectors(a, b, weights=None, return_sensitivity: bool = False):
         """The rotation that best maps the vectors ``b`` onto ``a`` (weighted Kabsch /
         Wahba): ``(rotation, rssd)`` or ``(rotation, rssd, sensitivity)``. See
         :func:`quatkit.align_vectors`.
@@ -306,8 +306,8 @@ class Rotation:
         w = None if weights is None else _f64(weights)
         q, rssd, sens = _align(_f64(a), _f64(b), w, return_sensitivity)
         if return_sensitivity:
-            return cls._wrap(q), rssd, sens
-        return cls._wrap(q), rssd
+            return Rotation._wrap(q), rssd, sens
+        return Rotation._wrap(q), rssd
 
     @classmethod
     def create_group(cls, group: str, axis: str = "Z") -> "Rotation":
@@ -632,8 +632,8 @@ class Rotation:
 
     # ------------------------------------------------------------------ interop
 
-    @classmethod
-    def from_scipy(cls, rotation) -> "Rotation":
+    @staticmethod
+    def from_scipy(rotation) -> "Rotation":
         """The same rotations as a ``scipy.spatial.transform.Rotation`` (copied).
 
         Examples
@@ -648,7 +648,7 @@ class Rotation:
             raise TypeError(
                 f"Expected `rotation` to be a scipy Rotation, got {type(rotation).__name__}."
             )
-        return cls._wrap(np.array(rotation.as_quat(), dtype=_F64))
+        return Rotation._wrap(np.array(rotation.as_quat(), dtype=_F64))
 
     def to_scipy(self):
         """These rotations as a ``scipy.spatial.transform.Rotation``.
