@@ -16,10 +16,10 @@ Differences from scipy, all for unusual input:
   the rotation nearest to its current rotation block.
 * ``mean`` delegates the rotation part to :meth:`quatkit.scipy.Rotation.mean`.
 
-Mixing with scipy's objects: ``quatkit * scipy`` and ``scipy * quatkit`` compose and
-return a quatkit ``RigidTransform``; ``from_rotation`` and ``from_components`` accept a
-scipy ``Rotation`` too. :meth:`RigidTransform.from_scipy` and
-:meth:`RigidTransform.to_scipy` convert.
+Objects of this module and of scipy do not mix (as for ``Rotation``): composing with a
+scipy ``RigidTransform`` is a ``TypeError``, and so is a scipy ``Rotation`` given to
+``from_rotation`` or ``from_components``; convert with :meth:`RigidTransform.from_scipy`,
+:meth:`RigidTransform.to_scipy` and ``Rotation.from_scipy``.
 """
 
 from __future__ import annotations
@@ -51,17 +51,15 @@ def _shepperd_sign(q: np.ndarray) -> np.ndarray:
     return q * s
 
 
-def _is_scipy_rotation(x) -> bool:
-    cls = type(x)
-    return cls.__name__ == "Rotation" and cls.__module__.startswith("scipy.spatial")
-
-
 def _rotation_quat(rotation) -> np.ndarray:
     if isinstance(rotation, Rotation):
         return rotation._quat
-    if _is_scipy_rotation(rotation):
-        return _f64(rotation.as_quat())
-    raise TypeError(f"Expected `rotation` to be a `Rotation` instance, got {type(rotation)}.")
+    hint = ""
+    if type(rotation).__module__.startswith("scipy."):
+        hint = " (convert a scipy object with `quatkit.scipy.Rotation.from_scipy`)"
+    raise TypeError(
+        f"Expected `rotation` to be a `Rotation` instance, got {type(rotation)}{hint}."
+    )
 
 
 def normalize_dual_quaternion(dual_quat) -> np.ndarray:
@@ -219,7 +217,13 @@ class RigidTransform:
 
     @classmethod
     def from_scipy(cls, transform) -> "RigidTransform":
-        """The same transforms as a scipy ``RigidTransform``."""
+        """The same transforms as a scipy ``RigidTransform`` (copied)."""
+        from scipy.spatial.transform import RigidTransform as _SciTf
+
+        if not isinstance(transform, _SciTf):
+            raise TypeError(
+                f"Expected `transform` to be a scipy RigidTransform, got {type(transform).__name__}."
+            )
         t, r = transform.as_components()
         return cls._from_parts(np.array(_f64(r.as_quat())), np.array(_f64(t)))
 
@@ -329,10 +333,7 @@ class RigidTransform:
 
     def __mul__(self, other) -> "RigidTransform":
         if not isinstance(other, RigidTransform):
-            if type(other).__name__ == "RigidTransform" and hasattr(other, "as_components"):
-                other = RigidTransform.from_scipy(other)
-            else:
-                return NotImplemented
+            return NotImplemented
         (q1, t1), (q2, t2) = self._parts(), other._parts()
         s1, s2 = q1.shape[:-1] or (1,), q2.shape[:-1] or (1,)
         try:
@@ -343,11 +344,6 @@ class RigidTransform:
                 "second object."
             ) from None
         return RigidTransform._from_parts(*_r._compose(q1, t1, q2, t2))
-
-    def __rmul__(self, other) -> "RigidTransform":
-        if type(other).__name__ == "RigidTransform" and hasattr(other, "as_components"):
-            return RigidTransform.from_scipy(other) * self
-        return NotImplemented
 
     def __pow__(self, n) -> "RigidTransform":
         """Compose with itself ``n`` times (fractional ``n``: screw interpolation)."""

@@ -100,6 +100,18 @@ def _banded(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> np.ndarray:
     return out
 
 
+def _relative_rotvecs(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors of ``q[k]⁻¹ ⊗ q[k+1]``, the product summed as scipy's
+    ``compose_quat`` sums it (``w v' + w' v + v × v'``), so that equal keys give exactly 0."""
+    p = q[:-1] * np.array([-1.0, -1.0, -1.0, 1.0])
+    r = q[1:]
+    out = np.empty_like(p)
+    out[:, :3] = p[:, 3:] * r[:, :3] + r[:, 3:] * p[:, :3] + np.cross(p[:, :3], r[:, :3])
+    out[:, 3] = p[:, 3] * r[:, 3] - np.sum(p[:, :3] * r[:, :3], axis=1)
+    out /= np.linalg.norm(out, axis=1)[:, None]
+    return Rotation._wrap(out).as_rotvec()
+
+
 def _solve_rates(dt, rates, rv, max_iter=10, tol=1e-9):
     from scipy.linalg import solve_banded
 
@@ -132,13 +144,13 @@ class RotationSpline:
     times : array_like, shape (N,)
         Strictly increasing times of the key rotations, at least 2.
     rotations : Rotation
-        N key rotations (a ``quatkit.scipy.Rotation`` or a scipy one).
+        N key rotations (a ``quatkit.scipy.Rotation``).
 
     Examples
     --------
     >>> import numpy as np
     >>> from quatkit.scipy import Rotation, RotationSpline
-    >>> keys = Rotation.from_euler("z", [0, 90, 180], degrees=True)
+    >>> keys = Rotation.from_euler("z", [[0], [90], [180]], degrees=True)
     >>> spline = RotationSpline([0, 1, 2], keys)
     >>> np.round(spline([0.0, 1.0]).as_euler("xyz", degrees=True), 9)
     array([[ 0.,  0.,  0.],
@@ -151,8 +163,11 @@ class RotationSpline:
     TOL = 1e-9
 
     def __init__(self, times, rotations):
-        if not isinstance(rotations, Rotation) and hasattr(rotations, "as_quat"):
-            rotations = Rotation.from_quat(rotations.as_quat())
+        if not isinstance(rotations, Rotation):
+            raise TypeError(
+                f"Expected `rotations` to be a `Rotation` instance, got {type(rotations)} "
+                "(convert a scipy object with `quatkit.scipy.Rotation.from_scipy`)."
+            )
         if rotations.single:
             raise ValueError("`rotations` must be a sequence of rotations.")
         if rotations.as_quat().ndim > 2:
@@ -171,7 +186,7 @@ class RotationSpline:
         if np.any(dt <= 0):
             raise ValueError("Values in `times` must be in a strictly increasing order.")
 
-        rv = (rotations[:-1].inv() * rotations[1:]).as_rotvec()
+        rv = _relative_rotvecs(np.asarray(rotations.as_quat(), dtype=np.float64))
         rates = rv / dt[:, None]
         if len(rotations) == 2:
             rvd = rates
