@@ -9,14 +9,14 @@ the angular rate and acceleration follow from ``p``, ``p'`` and ``p''`` by the f
 
 Sample times are walked in blocks: each block finds the interval of its first sample by
 bisection and steps forward from there, so sorted samples cost no search; a sample that
-lies behind, or further ahead than a few intervals, is bisected again.
+lies behind, or further ahead than a few intervals, is bisected again. Rotations are
+made by runs of consecutive samples in one interval, in a loop that vectorises.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import prange
 
 from ._jit import batch, scalar
@@ -125,51 +125,75 @@ def _from_rotvec(r):
 
 
 @scalar
-def _rotations_block(times, c, keys, x, out, lo, hi, r, kq):
-    """Order 0 for samples ``lo .. hi``: a scalar pass locates each sample and evaluates
-    its cubic into ``r`` and its key into ``kq``; a second pass, branch-free over those
-    contiguous buffers so that it vectorises, makes ``kq ⊗ exp(r)``."""
-    k = _bisect(times, x[lo])
+def _rotations_run(c, keys, k, tk, x, out, i0, i1):
+    """Order 0 for the samples ``i0 .. i1``, all in interval ``k`` (which starts at
+    ``tk``): ``keys[k] ⊗ exp(p_k(x − tk))``. The interval's coefficients and key are
+    constants here and the body is branch-free, so the loop vectorises. Returns the
+    counts of non-finite samples and of angles beyond the fast sine reduction."""
+    a0, a1, a2 = c[k, 0, 0], c[k, 0, 1], c[k, 0, 2]
+    b0, b1, b2 = c[k, 1, 0], c[k, 1, 1], c[k, 1, 2]
+    d0, d1, d2 = c[k, 2, 0], c[k, 2, 1], c[k, 2, 2]
+    e0, e1, e2 = c[k, 3, 0], c[k, 3, 1], c[k, 3, 2]
+    ax, ay, az, aw = keys[k, 0], keys[k, 1], keys[k, 2], keys[k, 3]
     bad = 0
-    for i in range(lo, hi):
-        xi = x[i]
-        if not (xi - xi == 0.0):
-            bad += 1
-        k = _locate(times, xi, k)
-        s = xi - times[k]
-        j = i - lo
-        r[j, 0] = _poly(c, k, 0, s, 0)
-        r[j, 1] = _poly(c, k, 1, s, 0)
-        r[j, 2] = _poly(c, k, 2, s, 0)
-        kq[j, 0] = keys[k, 0]
-        kq[j, 1] = keys[k, 1]
-        kq[j, 2] = keys[k, 2]
-        kq[j, 3] = keys[k, 3]
     far = 0
-    for j in range(hi - lo):
-        a = (r[j, 0], r[j, 1], r[j, 2])
-        th = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    for i in range(i0, i1):
+        s = x[i] - tk
+        bad += 0 if s - s == 0.0 else 1
+        s2 = s * s
+        s3 = s2 * s
+        # summed as scipy's PPoly sums: c3 + c2 s + c1 s² + c0 s³
+        r0 = e0 + d0 * s + b0 * s2 + a0 * s3
+        r1 = e1 + d1 * s + b1 * s2 + a1 * s3
+        r2 = e2 + d2 * s + b2 * s2 + a2 * s3
+        th = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         sh, ch = sincos_fast(0.5 * th)
         far += 1 if 0.5 * th > SINCOS_MAX else 0
         t2 = th * th
         # sin(θ/2)/θ by its series below 1e-3, as scipy's from_rotvec
-        k2 = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sh / th
-        bx, by, bz, bw = k2 * a[0], k2 * a[1], k2 * a[2], ch
-        ax, ay, az, aw = kq[j, 0], kq[j, 1], kq[j, 2], kq[j, 3]
+        kk = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sh / th
+        bx, by, bz, bw = kk * r0, kk * r1, kk * r2, ch
         # the Hamilton product written out: a call would stop the loop vectorising
-        i = lo + j
         out[i, 0] = aw * bx + ax * bw + ay * bz - az * by
         out[i, 1] = aw * by - ax * bz + ay * bw + az * bx
         out[i, 2] = aw * bz + ax * by - ay * bx + az * bw
         out[i, 3] = aw * bw - ax * bx - ay * by - az * bz
-    if far:  # rotation angles beyond the fast reduction: exact again, one by one
-        for j in range(hi - lo):
-            a = (r[j, 0], r[j, 1], r[j, 2])
-            th = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-            if 0.5 * th > SINCOS_MAX:
-                p = qmul((kq[j, 0], kq[j, 1], kq[j, 2], kq[j, 3]), _from_rotvec(a))
-                for m in range(4):
-                    out[lo + j, m] = p[m]
+    return bad, far
+
+
+@scalar
+def _rotations_fix(c, keys, k, tk, x, out, i0, i1):
+    """Redo the samples of a run whose angle is beyond the fast reduction, exactly."""
+    for i in range(i0, i1):
+        s = x[i] - tk
+        r = (_poly(c, k, 0, s, 0), _poly(c, k, 1, s, 0), _poly(c, k, 2, s, 0))
+        th = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+        if 0.5 * th > SINCOS_MAX:
+            p = qmul((keys[k, 0], keys[k, 1], keys[k, 2], keys[k, 3]), _from_rotvec(r))
+            for m in range(4):
+                out[i, m] = p[m]
+
+
+@scalar
+def _rotations_block(times, c, keys, x, out, lo, hi):
+    """Order 0 for samples ``lo .. hi``, by runs of consecutive samples that share an
+    interval (a whole run per interval for sorted samples)."""
+    nseg = times.shape[0] - 1
+    k = _bisect(times, x[lo])
+    bad = 0
+    i = lo
+    while i < hi:
+        k = _locate(times, x[i], k)
+        below = -math.inf if k == 0 else times[k]
+        above = math.inf if k == nseg - 1 else times[k + 1]
+        j = i + 1
+        while j < hi and x[j] >= below and x[j] < above:
+            j += 1
+        nb, far = _rotations_run(c, keys, k, times[k], x, out, i, j)
+        if far:
+            _rotations_fix(c, keys, k, times[k], x, out, i, j)
+        bad += nb
+        i = j
     return bad
 
 
@@ -184,9 +208,7 @@ def evaluate(times, c, keys, x, order, out):
         lo = blk * _BLOCK
         hi = min(total, lo + _BLOCK)
         if order == 0:
-            r = np.empty((_BLOCK, 3))
-            kq = np.empty((_BLOCK, 4))
-            bad += _rotations_block(times, c, keys, x, out, lo, hi, r, kq)
+            bad += _rotations_block(times, c, keys, x, out, lo, hi)
             continue
         k = _bisect(times, x[lo])
         nb = 0
