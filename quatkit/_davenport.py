@@ -80,6 +80,25 @@ def prepare_from_davenport(axes, order, angles, degrees: bool, strict: bool = Fa
     return out.reshape(bshape + (4,))
 
 
+def axes_terms(ax3: np.ndarray, extrinsic: bool) -> np.ndarray:
+    """``(na, 15)`` per unit axes triple: n1, n2, c = n1 × n2 (after the flip), λ, the
+    quaternion of λ about n2, the flip flag (scipy's ``_compute_davenport_from_quat``,
+    the part that does not depend on the rotation)."""
+    n1, n2, n3 = ax3[:, 0], ax3[:, 1], ax3[:, 2]
+    if not extrinsic:
+        n1, n3 = n3, n1
+    c = np.cross(n1, n2)
+    lam = np.arctan2(np.einsum("ij,ij->i", n3, c), np.einsum("ij,ij->i", n3, n1))
+    flip = lam < 0
+    n2 = np.where(flip[:, None], -n2, n2)
+    c = np.where(flip[:, None], -c, c)
+    lam = np.where(flip, -lam, lam)
+    ql = np.concatenate([np.sin(lam / 2)[:, None] * n2, np.cos(lam / 2)[:, None]], axis=1)
+    return np.ascontiguousarray(
+        np.concatenate([n1, n2, c, lam[:, None], ql, flip[:, None].astype(_F64)], axis=1)
+    )
+
+
 def davenport_angles(q, axes, order, degrees: bool, strict: bool = False):
     """float64 angles ``(..., 3)`` of float64 unit ``q`` and the gimbal-locked count."""
     extrinsic = _extrinsic(order)
@@ -106,7 +125,8 @@ def davenport_angles(q, axes, order, degrees: bool, strict: bool = False):
             if not (np.isfinite(n2).all() and (n2 > 0).all()):
                 raise_bad_quat(q, "q")
             q2 = q2 / np.sqrt(n2)[:, None]
-        locked = _run(_k.to_davenport, n, q2, ax3, extrinsic, 180 / math.pi if degrees else 1.0, out)
+        pre = axes_terms(ax3, extrinsic)
+        locked = _run(_k.to_davenport, n, q2, pre, extrinsic, 180 / math.pi if degrees else 1.0, out)
     return out.reshape(bshape + (3,)), locked
 
 

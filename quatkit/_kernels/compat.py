@@ -11,9 +11,9 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, serial
+from ._jit import batch, scalar, serial
 from ._layout import row_step as _step
-from ._mathfn import atan2, atan2_into, sincos
+from ._mathfn import atan2, atan2_into, sincos, sincos_into
 from ._scalar import qmul, qrotate
 from ._store import BLOCK, fence, put
 
@@ -96,49 +96,82 @@ def inverse_unit(q, out):
     return 0
 
 
-@batch
-def slerp_keys(times, keys, rotvecs, t, out):
-    """scipy's ``Slerp(times, keys)(t)``: for each ``t[n]`` the segment ``i`` with
-    ``times[i] < t <= times[i+1]`` (``i = 0`` at ``times[0]``), then
-    ``keys[i] ⊗ exp(α rotvecs[i] / 2)``, normalised, ``α`` the fraction of the segment.
-    Returns how many ``t`` lie outside ``[times[0], times[-1]]`` (or are NaN)."""
+@scalar
+def _slerp_block(times, keys, rotvecs, table, inv_h, t, out, lo, m):
+    """Elements ``lo .. lo + m`` of :func:`slerp_keys`: segment search, then the sines
+    and cosines as one vectorised pass, then the products."""
     nk = times.shape[0]
     t0 = times[0]
     t1 = times[nk - 1]
+    nb = table.shape[0] - 1
+    seg = np.empty(m, np.int64)
+    al = np.empty(m)
+    half = np.empty(m)
+    sn = np.empty(m)
+    cs = np.empty(m)
     bad = 0
-    for n in prange(out.shape[0]):
-        x = t[n]
+    for j in range(m):
+        x = t[lo + j]
         if not (x >= t0 and x <= t1):
             bad += 1
+            seg[j] = -1
+            al[j] = 0.0
+            half[j] = 0.0
+            continue
+        b = int((x - t0) * inv_h)
+        c = table[min(max(b, 0), nb)]
+        while c < nk and times[c] < x:
+            c += 1
+        while c > 0 and times[c - 1] >= x:
+            c -= 1
+        i = c - 1 if c > 0 else 0
+        a = (x - times[i]) / (times[i + 1] - times[i])
+        rx, ry, rz = a * rotvecs[i, 0], a * rotvecs[i, 1], a * rotvecs[i, 2]
+        seg[j] = i
+        al[j] = a
+        half[j] = 0.5 * math.sqrt(rx * rx + ry * ry + rz * rz)
+    sincos_into(half, sn, cs)
+    for j in range(m):
+        n = lo + j
+        i = seg[j]
+        if i < 0:
             out[n, 0] = math.nan
             out[n, 1] = math.nan
             out[n, 2] = math.nan
             out[n, 3] = math.nan
             continue
-        lo = 0
-        hi = nk
-        while lo < hi:  # how many times are < x (numpy's searchsorted, side='left')
-            mid = (lo + hi) >> 1
-            if times[mid] < x:
-                lo = mid + 1
-            else:
-                hi = mid
-        i = lo - 1 if lo > 0 else 0
-        a = (x - times[i]) / (times[i + 1] - times[i])
+        a = al[j]
         rx, ry, rz = a * rotvecs[i, 0], a * rotvecs[i, 1], a * rotvecs[i, 2]
-        th = math.sqrt(rx * rx + ry * ry + rz * rz)
-        sh, ch = sincos(0.5 * th)
+        th = 2.0 * half[j]
         if th <= 1e-3:
             t2 = th * th
             k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
         else:
-            k = sh / th
-        r = qmul((keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]), (k * rx, k * ry, k * rz, ch))
+            k = sn[j] / th
+        r = qmul((keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]), (k * rx, k * ry, k * rz, cs[j]))
         s = 1.0 / math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
         out[n, 0] = r[0] * s
         out[n, 1] = r[1] * s
         out[n, 2] = r[2] * s
         out[n, 3] = r[3] * s
+    return bad
+
+
+@batch
+def slerp_keys(times, keys, rotvecs, table, inv_h, t, out):
+    """scipy's ``Slerp(times, keys)(t)``: for each ``t[n]`` the segment ``i`` with
+    ``times[i] < t <= times[i+1]`` (``i = 0`` at ``times[0]``), then
+    ``keys[i] ⊗ exp(α rotvecs[i] / 2)``, normalised, ``α`` the fraction of the segment.
+
+    ``table[b]`` is how many key times lie below ``times[0] + b / inv_h``: the search
+    starts there and steps to the exact count (``numpy.searchsorted(times, t)``), so a
+    random ``t`` costs O(1) instead of a binary search's chain of cache misses. Returns
+    how many ``t`` lie outside ``[times[0], times[-1]]`` (or are NaN); those get NaN."""
+    total = out.shape[0]
+    bad = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        bad += _slerp_block(times, keys, rotvecs, table, inv_h, t, out, lo, min(total, lo + BLOCK) - lo)
     return bad
 
 
@@ -173,19 +206,35 @@ def power_rotvec(q, out, n):
 def to_rotvec(q, out, scale):
     """scipy's ``as_rotvec`` formula (angle ``θ = 2 atan2(‖v‖, w)`` of the sign with
     ``w ≥ 0``, then ``θ / sin(θ/2)``, a series below 1e-3), so that results agree with
-    scipy's to the last bit in most cases."""
-    for i in prange(out.shape[0]):
-        x, y, z, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
-        if w < 0.0 or (w == 0.0 and (x < 0.0 or (x == 0.0 and (y < 0.0 or (y == 0.0 and z < 0.0))))):
-            x, y, z, w = -x, -y, -z, -w
-        th = 2.0 * atan2(math.sqrt(x * x + y * y + z * z), w)
-        if th <= 1e-3:
-            t2 = th * th
-            k = 2.0 + t2 / 12.0 + 7.0 * t2 * t2 / 2880.0
-        else:
-            k = th / sincos(0.5 * th)[0]
-        k *= scale
-        out[i, 0] = k * x
-        out[i, 1] = k * y
-        out[i, 2] = k * z
+    scipy's to the last bit in most cases; by blocks, so that the arc tangent and the
+    sine passes vectorise."""
+    total = out.shape[0]
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        m = hi - lo
+        ys = np.empty(m)
+        xs = np.empty(m)
+        th = np.empty(m)
+        sn = np.empty(m)
+        cs = np.empty(m)
+        for i in range(m):
+            x, y, z, w = q[lo + i, 0], q[lo + i, 1], q[lo + i, 2], q[lo + i, 3]
+            ys[i] = math.sqrt(x * x + y * y + z * z)
+            xs[i] = abs(w)
+        atan2_into(ys, xs, th)
+        for i in range(m):
+            th[i] = 2.0 * th[i]
+            ys[i] = 0.5 * th[i]
+        sincos_into(ys, sn, cs)
+        for i in range(m):
+            x, y, z, w = q[lo + i, 0], q[lo + i, 1], q[lo + i, 2], q[lo + i, 3]
+            flip = w < 0.0 or (w == 0.0 and (x < 0.0 or (x == 0.0 and (y < 0.0 or (y == 0.0 and z < 0.0)))))
+            t = th[i]
+            t2 = t * t
+            k = 2.0 + t2 / 12.0 + 7.0 * t2 * t2 / 2880.0 if t <= 1e-3 else t / sn[i]
+            k = -scale * k if flip else scale * k
+            out[lo + i, 0] = k * x
+            out[lo + i, 1] = k * y
+            out[lo + i, 2] = k * z
     return 0

@@ -250,10 +250,20 @@ def outer_mean(q3: np.ndarray, w2, count: int) -> np.ndarray:
     return s[:, idx]
 
 
-def slerp(times: np.ndarray, keys: np.ndarray, rotvecs: np.ndarray, t: np.ndarray):
+def slerp_table(times: np.ndarray):
+    """``(table, inv_h)`` for :func:`slerp`: 4 buckets per key interval on average,
+    ``table[b]`` = how many key times are below the start of bucket ``b``."""
+    nb = 4 * len(times)
+    span = times[-1] - times[0]
+    inv_h = nb / span if span > 0 else 0.0
+    edges = times[0] + np.arange(nb + 1) / inv_h if inv_h else np.full(nb + 1, times[0])
+    return np.searchsorted(times, edges, side="left").astype(np.int64), float(inv_h)
+
+
+def slerp(times, keys, rotvecs, table, t: np.ndarray):
     """scipy's Slerp evaluation at 1-D ``t``; returns ``(quats, count outside)``."""
     n = t.shape[0]
     out = np.empty((n, 4), F64)
     if n == 0:
         return out, 0
-    return out, _run(_kc.slerp_keys, n, times, keys, rotvecs, t, out)
+    return out, _run(_kc.slerp_keys, n, times, keys, rotvecs, table[0], table[1], t, out)

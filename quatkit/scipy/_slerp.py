@@ -60,6 +60,7 @@ class Slerp:
         self.rotations = rotations[:-1]
         self.rotvecs = (self.rotations.inv() * rotations[1:]).as_rotvec()
         self._keys = np.ascontiguousarray(q)
+        self._table = _ops.slerp_table(times)
 
     def __call__(self, times) -> Rotation:
         """The interpolated rotations at ``times`` (scalar or 1-D, within the key range).
@@ -76,7 +77,7 @@ class Slerp:
         if t.ndim > 1:
             raise ValueError("`times` must be at most 1-dimensional.")
         single = t.ndim == 0
-        q, bad = _ops.slerp(self.times, self._keys, self.rotvecs, t.reshape(-1))
+        q, bad = _ops.slerp(self.times, self._keys, self.rotvecs, self._table, t.reshape(-1))
         if bad:
             raise ValueError(
                 f"Interpolation times must be within the range [{self.times[0]}, "
