@@ -354,7 +354,8 @@ def to_wxyz(q) -> np.ndarray:
 
 
 def from_scipy(rotation) -> np.ndarray:
-    """Quaternions ``(x, y, z, w)`` of a ``scipy.spatial.transform.Rotation``.
+    """Quaternions ``(x, y, z, w)`` of a ``scipy.spatial.transform.Rotation`` (or of a
+    :class:`quatkit.scipy.Rotation`).
 
     Examples
     --------
@@ -362,9 +363,11 @@ def from_scipy(rotation) -> np.ndarray:
     >>> from_scipy(Rotation.identity())
     array([0., 0., 0., 1.])
     """
-    from scipy.spatial.transform import Rotation
+    from scipy.spatial.transform._rotation import Rotation
 
-    if not isinstance(rotation, Rotation):
+    from .scipy import Rotation as CompatRotation
+
+    if not isinstance(rotation, (Rotation, CompatRotation)):
         raise TypeError(
             f"Expected `rotation` to be a scipy Rotation, got {type(rotation).__name__}."
         )
@@ -372,15 +375,20 @@ def from_scipy(rotation) -> np.ndarray:
 
 
 def to_scipy(q):
-    """A ``scipy.spatial.transform.Rotation`` holding ``q`` (scipy normalises it).
+    """A ``scipy.spatial.transform.Rotation`` holding ``q`` (scipy normalises it); ``q``
+    may also be a :class:`quatkit.scipy.Rotation`.
 
     Examples
     --------
     >>> to_scipy([0.0, 0, 0, 1]).as_rotvec()
     array([0., 0., 0.])
     """
-    from scipy.spatial.transform import Rotation
+    from scipy.spatial.transform._rotation import Rotation
 
+    from .scipy import Rotation as CompatRotation
+
+    if isinstance(q, CompatRotation):
+        return q.to_scipy()
     qa = as_quat(q, "q")
     if qa.size:
         _check_rotations(qa)

@@ -117,8 +117,8 @@ class Rotation:
     >>> r = Rotation.from_euler('z', 90, degrees=True)
     >>> np.round(r.apply([1.0, 0.0, 0.0]), 12)
     array([0., 1., 0.])
-    >>> (r * r).magnitude().round(12)
-    np.float64(3.141592653590)
+    >>> round(float((r * r).magnitude()), 12)
+    3.14159265359
     """
 
     __slots__ = ("_quat", "__weakref__")
@@ -448,6 +448,7 @@ class Rotation:
         array([0.        , 0.        , 1.57079633])
         """
         if not isinstance(other, Rotation):
+            _refuse_scipy(other)
             return NotImplemented
         q = _ops.compose(self._quat, other._quat)
         if q is None:
@@ -456,6 +457,10 @@ class Rotation:
                 f"{other._quat.shape[:-1]} rotations in second object."
             )
         return type(self)._wrap(q)
+
+    def __rmul__(self, other):
+        _refuse_scipy(other)
+        return NotImplemented
 
     def __pow__(self, n, modulus=None) -> "Rotation":
         """``n``-fold composition (fractional: along the shortest path), as scipy.
@@ -539,7 +544,7 @@ class Rotation:
 
         Examples
         --------
-        >>> r = Rotation.from_euler('z', [-10, 10], degrees=True)
+        >>> r = Rotation.from_euler('z', [[-10], [10]], degrees=True)
         >>> np.round(r.mean().as_euler('xyz', degrees=True), 9)
         array([0., 0., 0.])
         """
@@ -661,6 +666,18 @@ class Rotation:
         from scipy.spatial.transform._rotation import Rotation as _SR
 
         return _SR.from_quat(self._quat)
+
+
+def _refuse_scipy(other) -> None:
+    """A clear error for ``quatkit.scipy`` × ``scipy.spatial.transform`` objects (without
+    it Python reports "unsupported operand type(s) for *: 'Rotation' and 'Rotation'")."""
+    cls = type(other)
+    if cls.__module__.startswith("scipy.spatial.transform"):
+        raise TypeError(
+            f"Cannot compose a quatkit.scipy object with a scipy {cls.__name__}: convert "
+            "it first with quatkit.scipy.Rotation.from_scipy(r) (or the quatkit object "
+            "with .to_scipy())."
+        )
 
 
 def _batch(num, shape) -> tuple:

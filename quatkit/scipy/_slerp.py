@@ -29,7 +29,7 @@ class Slerp:
     Examples
     --------
     >>> from quatkit.scipy import Rotation, Slerp
-    >>> s = Slerp([0, 1], Rotation.from_euler('z', [0, 90], degrees=True))
+    >>> s = Slerp([0, 1], Rotation.from_euler('z', [[0], [90]], degrees=True))
     >>> np.round(s(0.5).as_euler('xyz', degrees=True), 9)
     array([ 0.,  0., 45.])
     """
