@@ -125,6 +125,14 @@ def _apply(q, t, v, inverse=False):
             c, d = zero, tt
         _run(_k.apply_one, n, m, c, d, _rows(v, bshape, 3), out.reshape(-1, 3))
         return out
+    if (
+        q.shape[:-1] == bshape and v.shape[:-1] == bshape and t.shape[:-1] == bshape
+        and q.dtype == t.dtype == v.dtype
+        and q.flags.c_contiguous and t.flags.c_contiguous and v.flags.c_contiguous
+    ):  # fmt: skip
+        _run(_k.apply_pairs, n, q.reshape(-1), t.reshape(-1), v.reshape(-1), out.reshape(-1),
+             bool(inverse))  # fmt: skip
+        return out
     _run(_k.apply_paired, n, _rows(q, bshape, 4), _rows(t, bshape, 3), _rows(v, bshape, 3),
          out.reshape(-1, 3), bool(inverse))  # fmt: skip
     return out

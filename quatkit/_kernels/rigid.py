@@ -289,3 +289,38 @@ def normalize_dual_quat(dq, out, scalar_first):
         out[i, 5 + o] = b[1]
         out[i, 6 + o] = b[2]
         out[i, 4 + wpos] = b[3]
+
+
+_BLOCK = 1024
+
+
+@scalar
+def _apply_block(qf, tf, vf, of, inverse):
+    """One block of :func:`apply_pairs`, indexed from 0 so that LLVM vectorises it."""
+    if inverse:
+        for n in range(of.shape[0] // 3):
+            i, j = 4 * n, 3 * n
+            r = qrotate((-qf[i], -qf[i + 1], -qf[i + 2], qf[i + 3]),
+                        (vf[j] - tf[j], vf[j + 1] - tf[j + 1], vf[j + 2] - tf[j + 2]))  # fmt: skip
+            of[j] = r[0]
+            of[j + 1] = r[1]
+            of[j + 2] = r[2]
+    else:
+        for n in range(of.shape[0] // 3):
+            i, j = 4 * n, 3 * n
+            r = qrotate((qf[i], qf[i + 1], qf[i + 2], qf[i + 3]), (vf[j], vf[j + 1], vf[j + 2]))
+            of[j] = r[0] + tf[j]
+            of[j + 1] = r[1] + tf[j + 1]
+            of[j + 2] = r[2] + tf[j + 2]
+
+
+@batch
+def apply_pairs(qf, tf, vf, of, inverse):
+    """:func:`apply_paired` of full batches given flat (``(4 n,)``, ``(3 n,)``) views of
+    C-contiguous arrays, by blocks."""
+    total = of.shape[0] // 3
+    for blk in prange((total + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        hi = min(total, lo + _BLOCK)
+        _apply_block(qf[4 * lo : 4 * hi], tf[3 * lo : 3 * hi], vf[3 * lo : 3 * hi],
+                     of[3 * lo : 3 * hi], inverse)  # fmt: skip

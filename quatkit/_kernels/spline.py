@@ -10,18 +10,19 @@ the angular rate and acceleration follow from ``p``, ``p'`` and ``p''`` by the f
 Sample times are walked in blocks: each block finds the interval of its first sample by
 bisection and steps forward from there, so sorted samples cost no search; a sample that
 lies behind, or further ahead than a few intervals, is bisected again. Rotations are
-made by runs of consecutive samples in one interval, in a loop that vectorises.
+made per block in passes that vectorise: rotation vectors by runs of samples in one
+interval, then sines and cosines of all half angles, then the products with the keys.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import prange
 
 from ._jit import batch, scalar
-from ._mathfn import SINCOS_MAX, sincos, sincos_fast
-from ._scalar import qmul
+from ._mathfn import sincos, sincos_into
 
 _BLOCK = 2048
 _WALK = 8
@@ -113,74 +114,34 @@ def _accel_nonlinear(r, rd):
 
 
 @scalar
-def _from_rotvec(r):
-    th = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    sh, ch = sincos(0.5 * th)
-    if th <= 1e-3:
-        t2 = th * th
-        k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
-    else:
-        k = sh / th
-    return (k * r[0], k * r[1], k * r[2], ch)
-
-
-@scalar
-def _rotations_run(c, keys, k, tk, x, out, i0, i1):
-    """Order 0 for the samples ``i0 .. i1``, all in interval ``k`` (which starts at
-    ``tk``): ``keys[k] ⊗ exp(p_k(x − tk))``. The interval's coefficients and key are
-    constants here and the body is branch-free, so the loop vectorises. Returns the
-    counts of non-finite samples and of angles beyond the fast sine reduction."""
+def _rotvec_run(c, k, tk, x, i0, i1, r, j0):
+    """Rotation vectors ``p_k(x − tk)`` of the samples ``i0 .. i1`` (all in interval
+    ``k``) into ``r[:, j0 ...]``: the coefficients are constants here, so the loop
+    vectorises. Summed as scipy's ``PPoly`` sums: ``c3 + c2 s + c1 s² + c0 s³``."""
     a0, a1, a2 = c[k, 0, 0], c[k, 0, 1], c[k, 0, 2]
     b0, b1, b2 = c[k, 1, 0], c[k, 1, 1], c[k, 1, 2]
     d0, d1, d2 = c[k, 2, 0], c[k, 2, 1], c[k, 2, 2]
     e0, e1, e2 = c[k, 3, 0], c[k, 3, 1], c[k, 3, 2]
-    ax, ay, az, aw = keys[k, 0], keys[k, 1], keys[k, 2], keys[k, 3]
-    bad = 0
-    far = 0
     for i in range(i0, i1):
         s = x[i] - tk
-        bad += 0 if s - s == 0.0 else 1
         s2 = s * s
         s3 = s2 * s
-        # summed as scipy's PPoly sums: c3 + c2 s + c1 s² + c0 s³
-        r0 = e0 + d0 * s + b0 * s2 + a0 * s3
-        r1 = e1 + d1 * s + b1 * s2 + a1 * s3
-        r2 = e2 + d2 * s + b2 * s2 + a2 * s3
-        th = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-        sh, ch = sincos_fast(0.5 * th)
-        far += 1 if 0.5 * th > SINCOS_MAX else 0
-        t2 = th * th
-        # sin(θ/2)/θ by its series below 1e-3, as scipy's from_rotvec
-        kk = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sh / th
-        bx, by, bz, bw = kk * r0, kk * r1, kk * r2, ch
-        # the Hamilton product written out: a call would stop the loop vectorising
-        out[i, 0] = aw * bx + ax * bw + ay * bz - az * by
-        out[i, 1] = aw * by - ax * bz + ay * bw + az * bx
-        out[i, 2] = aw * bz + ax * by - ay * bx + az * bw
-        out[i, 3] = aw * bw - ax * bx - ay * by - az * bz
-    return bad, far
+        j = j0 + i - i0
+        r[0, j] = e0 + d0 * s + b0 * s2 + a0 * s3
+        r[1, j] = e1 + d1 * s + b1 * s2 + a1 * s3
+        r[2, j] = e2 + d2 * s + b2 * s2 + a2 * s3
 
 
 @scalar
-def _rotations_fix(c, keys, k, tk, x, out, i0, i1):
-    """Redo the samples of a run whose angle is beyond the fast reduction, exactly."""
-    for i in range(i0, i1):
-        s = x[i] - tk
-        r = (_poly(c, k, 0, s, 0), _poly(c, k, 1, s, 0), _poly(c, k, 2, s, 0))
-        th = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-        if 0.5 * th > SINCOS_MAX:
-            p = qmul((keys[k, 0], keys[k, 1], keys[k, 2], keys[k, 3]), _from_rotvec(r))
-            for m in range(4):
-                out[i, m] = p[m]
-
-
-@scalar
-def _rotations_block(times, c, keys, x, out, lo, hi):
-    """Order 0 for samples ``lo .. hi``, by runs of consecutive samples that share an
-    interval (a whole run per interval for sorted samples)."""
+def _rotations_block(times, c, keys, x, out, lo, hi, r, kk, h, sn, cs):
+    """Order 0 for samples ``lo .. hi``: rotation vectors by runs of consecutive samples
+    that share an interval (one run per interval for sorted samples), then the half
+    angles' sines and cosines in one vectorised pass (:func:`sincos_into`), then
+    ``keys[k] ⊗ exp(r)``. ``r`` (3, B), ``kk`` (B,) int, ``h``, ``sn``, ``cs`` (B,) are
+    scratch. Returns the count of non-finite samples."""
     nseg = times.shape[0] - 1
+    m = hi - lo
     k = _bisect(times, x[lo])
-    bad = 0
     i = lo
     while i < hi:
         k = _locate(times, x[i], k)
@@ -189,11 +150,29 @@ def _rotations_block(times, c, keys, x, out, lo, hi):
         j = i + 1
         while j < hi and x[j] >= below and x[j] < above:
             j += 1
-        nb, far = _rotations_run(c, keys, k, times[k], x, out, i, j)
-        if far:
-            _rotations_fix(c, keys, k, times[k], x, out, i, j)
-        bad += nb
+        _rotvec_run(c, k, times[k], x, i, j, r, i - lo)
+        for n in range(i - lo, j - lo):
+            kk[n] = k
         i = j
+    bad = 0
+    for j in range(m):
+        th = math.sqrt(r[0, j] * r[0, j] + r[1, j] * r[1, j] + r[2, j] * r[2, j])
+        bad += 0 if th - th == 0.0 else 1
+        h[j] = 0.5 * th
+    sincos_into(h[:m], sn[:m], cs[:m])
+    for j in range(m):
+        th = 2.0 * h[j]
+        t2 = th * th
+        # sin(θ/2)/θ by its series below 1e-3, as scipy's from_rotvec
+        f = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sn[j] / th
+        bx, by, bz, bw = f * r[0, j], f * r[1, j], f * r[2, j], cs[j]
+        q = kk[j]
+        ax, ay, az, aw = keys[q, 0], keys[q, 1], keys[q, 2], keys[q, 3]
+        i = lo + j
+        out[i, 0] = aw * bx + ax * bw + ay * bz - az * by
+        out[i, 1] = aw * by - ax * bz + ay * bw + az * bx
+        out[i, 2] = aw * bz + ax * by - ay * bx + az * bw
+        out[i, 3] = aw * bw - ax * bx - ay * by - az * bz
     return bad
 
 
@@ -208,7 +187,12 @@ def evaluate(times, c, keys, x, order, out):
         lo = blk * _BLOCK
         hi = min(total, lo + _BLOCK)
         if order == 0:
-            bad += _rotations_block(times, c, keys, x, out, lo, hi)
+            r = np.empty((3, _BLOCK))
+            kk = np.empty(_BLOCK, np.int64)
+            h = np.empty(_BLOCK)
+            sn = np.empty(_BLOCK)
+            cs = np.empty(_BLOCK)
+            bad += _rotations_block(times, c, keys, x, out, lo, hi, r, kk, h, sn, cs)
             continue
         k = _bisect(times, x[lo])
         nb = 0
