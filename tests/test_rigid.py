@@ -246,3 +246,10 @@ def test_top_level_export():
 
     assert quatkit.rigid is rigid
     assert "rigid" in quatkit.__all__
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    res = doctest.testmod(rigid, extraglobs={"np": np})
+    assert res.attempted > 10 and res.failed == 0

@@ -162,3 +162,12 @@ def test_spline_errors_as_scipy():
         RotationSpline([0, 1, 1], Rotation.random(3, rng=0))
     with pytest.raises(ValueError, match="at least 2 rotations"):
         RotationSpline([0], Rotation.random(1, rng=0))
+
+
+@pytest.mark.parametrize("module", ["quatkit.scipy._rigid", "quatkit.scipy._spline"])
+def test_docstring_examples_run(module):
+    import doctest
+    import importlib
+
+    res = doctest.testmod(importlib.import_module(module), extraglobs={"np": np})
+    assert res.attempted > 0 and res.failed == 0
