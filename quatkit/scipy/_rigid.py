@@ -138,7 +138,16 @@ class RigidTransform:
 
     @staticmethod
     def from_matrix(matrix) -> "RigidTransform":
-        """Initialize from 4×4 transformation matrices (rotation block orthonormalized)."""
+        """Initialize from 4×4 transformation matrices (rotation block orthonormalized).
+
+        Examples
+        --------
+        >>> tf = RigidTransform.from_matrix(np.diag([2.0, 2, 2, 1]))
+        >>> tf.as_matrix()[:3, :3]
+        array([[1., 0., 0.],
+               [0., 1., 0.],
+               [0., 0., 1.]])
+        """
         return RigidTransform(matrix, normalize=True, copy=True)
 
     @staticmethod
@@ -160,14 +169,29 @@ class RigidTransform:
     @staticmethod
     def from_components(translation, rotation) -> "RigidTransform":
         """Initialize from translations and rotations (rotation first, then translation);
-        their shapes broadcast."""
+        their shapes broadcast.
+
+        Examples
+        --------
+        >>> r = Rotation.from_euler("z", [[0], [90]], degrees=True)
+        >>> tf = RigidTransform.from_components([1.0, 0, 0], r)
+        >>> tf.shape, np.round(tf.apply([1.0, 0, 0]), 12)
+        ((2,), array([[2., 0., 0.],
+               [1., 1., 0.]]))
+        """
         return RigidTransform.from_translation(translation) * RigidTransform.from_rotation(
             rotation
         )
 
     @staticmethod
     def from_exp_coords(exp_coords) -> "RigidTransform":
-        """Initialize from exponential coordinates ``[rx, ry, rz, vx, vy, vz]``."""
+        """Initialize from exponential coordinates ``[rx, ry, rz, vx, vy, vz]``.
+
+        Examples
+        --------
+        >>> RigidTransform.from_exp_coords([0, 0, 0, 4.3, -2, 3.4]).translation
+        array([ 4.3, -2. ,  3.4])
+        """
         xi = _f64(exp_coords)
         if xi.ndim == 0 or xi.shape[-1] != 6:
             raise ValueError(
@@ -177,7 +201,13 @@ class RigidTransform:
 
     @staticmethod
     def from_dual_quat(dual_quat, *, scalar_first: bool = False) -> "RigidTransform":
-        """Initialize from dual quaternions ``(..., 8)`` (real part first), normalised."""
+        """Initialize from dual quaternions ``(..., 8)`` (real part first), normalised.
+
+        Examples
+        --------
+        >>> RigidTransform.from_dual_quat([0, 0, 0, 1, 0.5, 0, 0, 0]).translation
+        array([1., 0., 0.])
+        """
         dq = _f64(dual_quat)
         if dq.ndim == 0 or dq.shape[-1] != 8:
             raise ValueError(f"Expected `dual_quat` to have shape (..., 8), got {dq.shape}.")
@@ -204,7 +234,14 @@ class RigidTransform:
 
     @staticmethod
     def concatenate(transforms) -> "RigidTransform":
-        """Concatenate transforms along their first axis (single ones count as one)."""
+        """Concatenate transforms along their first axis (single ones count as one).
+
+        Examples
+        --------
+        >>> tf = RigidTransform.concatenate([RigidTransform.identity(), RigidTransform.identity(2)])
+        >>> len(tf)
+        3
+        """
         if isinstance(transforms, RigidTransform):
             q, t = transforms._parts()
             return RigidTransform._from_parts(q.copy(), t.copy())
@@ -253,11 +290,23 @@ class RigidTransform:
         return self.translation, self.rotation
 
     def as_exp_coords(self) -> np.ndarray:
-        """Exponential coordinates ``(..., 6)``: rotation vector, then translation part."""
+        """Exponential coordinates ``(..., 6)``: rotation vector, then translation part.
+
+        Examples
+        --------
+        >>> RigidTransform.from_translation([1.0, 2, 3]).as_exp_coords()
+        array([0., 0., 0., 1., 2., 3.])
+        """
         return _r._to_exp_coords(*self._parts())
 
     def as_dual_quat(self, *, scalar_first: bool = False) -> np.ndarray:
-        """Unit dual quaternions ``(..., 8)``, real part first."""
+        """Unit dual quaternions ``(..., 8)``, real part first.
+
+        Examples
+        --------
+        >>> RigidTransform.identity().as_dual_quat(scalar_first=True)
+        array([1., 0., 0., 0., 0., 0., 0., 0.])
+        """
         q, t = self._parts()
         return _r._to_dual_quat(_shepperd_sign(q), t, bool(scalar_first))
 
@@ -332,6 +381,14 @@ class RigidTransform:
     # -- operations ------------------------------------------------------------------
 
     def __mul__(self, other) -> "RigidTransform":
+        """Composition: ``(p * q).apply(v) == p.apply(q.apply(v))``; shapes broadcast.
+
+        Examples
+        --------
+        >>> p = RigidTransform.from_translation([1.0, 0, 0])
+        >>> (p * p).translation
+        array([2., 0., 0.])
+        """
         if not isinstance(other, RigidTransform):
             return NotImplemented
         (q1, t1), (q2, t2) = self._parts(), other._parts()
@@ -346,7 +403,14 @@ class RigidTransform:
         return RigidTransform._from_parts(*_r._compose(q1, t1, q2, t2))
 
     def __pow__(self, n) -> "RigidTransform":
-        """Compose with itself ``n`` times (fractional ``n``: screw interpolation)."""
+        """Compose with itself ``n`` times (fractional ``n``: screw interpolation), as
+        ``from_exp_coords(n * as_exp_coords())``.
+
+        Examples
+        --------
+        >>> (RigidTransform.from_translation([2.0, 4, 6]) ** 0.5).translation
+        array([1., 2., 3.])
+        """
         if isinstance(n, np.ndarray):
             if n.shape == (1,):
                 n = n[0]
@@ -355,12 +419,28 @@ class RigidTransform:
         return RigidTransform._from_parts(*_r._power(*self._parts(), float(n)))
 
     def inv(self) -> "RigidTransform":
-        """The inverse transforms."""
+        """The inverse transforms.
+
+        Examples
+        --------
+        >>> RigidTransform.from_translation([1.0, 2, 3]).inv().translation
+        array([-1., -2., -3.])
+        """
         return RigidTransform._from_parts(*_r._inverse(*self._parts()))
 
     def apply(self, vector, inverse: bool = False) -> np.ndarray:
         """``translation + rotation.apply(vector)`` (``inverse``: the inverse transform);
-        transform and vector shapes broadcast."""
+        transform and vector shapes broadcast.
+
+        Examples
+        --------
+        >>> tf = RigidTransform.from_translation([1.0, 2, 3])
+        >>> tf.apply([[1, 0, 0], [0, 1, 0]])
+        array([[2., 2., 3.],
+               [1., 3., 3.]])
+        >>> tf.apply([1, 0, 0], inverse=True)
+        array([ 0., -2., -3.])
+        """
         v = _f64(vector)
         if v.ndim == 0 or v.shape[-1] != 3:
             raise ValueError(f"Expected vector to have shape (..., 3), got {v.shape}.")
