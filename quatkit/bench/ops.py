@@ -23,13 +23,14 @@ from . import data
 
 __all__ = ["LIBS", "MODULES", "Impl", "Op", "registry", "available", "core_ops"]
 
-LIBS = ("quatkit", "scipy", "numpy-quaternion", "quaternionic", "rowan")
+LIBS = ("quatkit", "scipy", "numpy-quaternion", "quaternionic", "rowan", "quatkit.scipy")
 MODULES = {
     "quatkit": "quatkit",
     "scipy": "scipy",
     "numpy-quaternion": "quaternion",
     "quaternionic": "quaternionic",
     "rowan": "rowan",
+    "quatkit.scipy": "scipy",  # the compatible layer needs scipy
 }
 REFERENCE = "scipy"
 SEQ = "xyz"
@@ -238,6 +239,9 @@ def registry(libs=LIBS) -> tuple[dict[str, Op], list[str]]:
     from . import peers
 
     tables.update(peers.TABLES)
+    from . import compat
+
+    tables["quatkit.scipy"] = compat.impls
     for lib in LIBS:
         if lib not in libs and lib != REFERENCE:
             continue

@@ -33,12 +33,11 @@ def _rows(a: np.ndarray, k: int) -> np.ndarray:
 
 def unary(kernel, a: np.ndarray, k: int, tail: tuple, *extra):
     """``kernel(a as (n, k), out as (n, *tail), *extra)``; returns ``(out, count)``."""
-    bshape = a.shape[:-1]
-    out = np.empty(bshape + tail, F64)
-    n = out.size // max(1, int(np.prod(tail)))
+    out = np.empty(a.shape[:-1] + tail, F64)
+    n = a.size // k
     if n == 0:
         return out, 0
-    return out, _run(kernel, n, _rows(a, k), out.reshape((n,) + tail), *extra)
+    return out, _run(kernel, n, a.reshape(n, k), out.reshape((n,) + tail), *extra)
 
 
 def normalize(q: np.ndarray) -> np.ndarray:
@@ -72,14 +71,20 @@ def broadcast_pair(a: np.ndarray, b: np.ndarray, ka: int, kb: int):
 def compose(a: np.ndarray, b: np.ndarray):
     """Normalised ``a ⊗ b`` with broadcasting, or None when the shapes do not
     broadcast."""
-    bp = broadcast_pair(a, b, 4, 4)
-    if bp is None:
-        return None
-    a2, b2, bshape, n = bp
-    out = np.empty(bshape + (4,), F64)
-    if n:
-        o2 = _rows(out, 4)
-        _run(_kc.compose, n, a2, b2, o2, stream_flag(out.nbytes, out, (a2, b2)))
+    if a.shape == b.shape:  # the common case without the broadcasting machinery
+        out = np.empty(a.shape, F64)
+        n = a.size >> 2
+        a2, b2 = a.reshape(n, 4), b.reshape(n, 4)
+    else:
+        bp = broadcast_pair(a, b, 4, 4)
+        if bp is None:
+            return None
+        a2, b2, bshape, n = bp
+        out = np.empty(bshape + (4,), F64)
+    if n >= PARALLEL_THRESHOLD:
+        _kc.compose.parallel(a2, b2, out.reshape(n, 4), stream_flag(out.nbytes, out, (a2, b2)))
+    elif n:
+        _kc.compose.serial(a2, b2, out.reshape(n, 4), None)
     return out
 
 

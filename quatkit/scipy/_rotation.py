@@ -21,6 +21,7 @@ Internal interface (for the other classes of :mod:`quatkit.scipy`)
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import warnings
@@ -54,9 +55,15 @@ def _f64(x) -> np.ndarray:
 
 
 def _seq(seq: str, exact3: bool):
-    """Axis indices and intrinsic flag, with scipy's messages."""
+    """Axis indices (a read-only int64 array), intrinsic flag and the extrinsic order of
+    the axes, with scipy's messages."""
     if not isinstance(seq, str):
         raise TypeError(f"Expected `seq` to be a string, got {type(seq).__name__}.")
+    return _parse_seq(seq, exact3)
+
+
+@functools.lru_cache(maxsize=128)
+def _parse_seq(seq: str, exact3: bool):
     if exact3:
         if len(seq) != 3:
             raise ValueError(f"Expected 3 axes, got {seq}.")
@@ -73,7 +80,10 @@ def _seq(seq: str, exact3: bool):
         )
     if any(seq[i] == seq[i + 1] for i in range(len(seq) - 1)):
         raise ValueError(f"Expected consecutive axes to be different, got {seq}")
-    return [_AXIS[c] for c in seq.lower()], intrinsic
+    idx = [_AXIS[c] for c in seq.lower()]
+    axes = np.array(idx, np.int64)
+    axes.flags.writeable = False
+    return axes, intrinsic, tuple(idx[::-1] if intrinsic else idx)
 
 
 def _shape_msg(name: str, shape: tuple, k: int) -> str:
@@ -217,7 +227,7 @@ class Rotation:
         >>> np.round(Rotation.from_euler('z', 90, degrees=True).as_quat(), 6)
         array([0.      , 0.      , 0.707107, 0.707107])
         """
-        axes, intrinsic = _seq(seq, exact3=False)
+        axes, intrinsic, _ = _seq(seq, exact3=False)
         a = _f64(angles)
         if a.ndim == 0:
             a = a.reshape(1)
@@ -226,7 +236,7 @@ class Rotation:
                 "Expected last dimension of `angles` to match number of sequence axes "
                 f"specified, got {a.shape[-1]}."
             )
-        q = _ops.from_euler(a, np.array(axes, np.int64), intrinsic, _DEG if degrees else 1.0)
+        q = _ops.from_euler(a, axes, intrinsic, _DEG if degrees else 1.0)
         return Rotation._wrap(q)
 
     @staticmethod
@@ -379,8 +389,7 @@ class Rotation:
         >>> np.round(Rotation.from_euler('xyz', [0.1, 0.2, 0.3]).as_euler('xyz'), 12)
         array([0.1, 0.2, 0.3])
         """
-        axes, intrinsic = _seq(seq, exact3=True)
-        order = tuple(axes[::-1] if intrinsic else axes)
+        _, intrinsic, order = _seq(seq, exact3=True)
         out, locked = _ops.to_euler(self._quat, order, not intrinsic, 1.0 / _DEG if degrees else 1.0)
         if locked and not suppress_warnings:
             warnings.warn(_GIMBAL, UserWarning, stacklevel=2)
