@@ -22,7 +22,9 @@ _EMPTY_U8 = np.empty(0, np.uint8)
 def _quat_of(m: np.ndarray) -> np.ndarray:
     """Unit quaternion of one orthogonal 3×3 matrix (the from_matrix kernel, unchecked)."""
     q = np.empty((1, 4), _F64)
-    _kr.from_matrix.serial(np.ascontiguousarray(m, _F64).reshape(1, 3, 3), q, _EMPTY_U8, False, 1e-12)
+    _kr.from_matrix.serial(
+        np.ascontiguousarray(m, _F64).reshape(1, 3, 3), q, _EMPTY_U8, False, 1e-12
+    )
     return q[0]
 
 

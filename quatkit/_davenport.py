@@ -65,8 +65,7 @@ def prepare_from_davenport(axes, order, angles, degrees: bool, strict: bool = Fa
         ok = False
     if not ok:
         raise ValueError(
-            f"Expected `angles` to match number of axes, got {an.shape} angles and "
-            f"{ax.shape} axes."
+            f"Expected `angles` to match number of axes, got {an.shape} angles and {ax.shape} axes."
         )
     n = int(np.prod(bshape))
     ax3 = ax.reshape(-1, k, 3) if ax.shape[:-2] in ((), bshape) else \
@@ -74,7 +73,9 @@ def prepare_from_davenport(axes, order, angles, degrees: bool, strict: bool = Fa
     an2 = np.ascontiguousarray(np.broadcast_to(an, bshape + (k,))).reshape(n, k)
     out = np.empty((n, 4), _F64)
     if n:
-        bad = _run(_k.from_davenport, n, ax3, an2, extrinsic, math.pi / 180 if degrees else 1.0, out)
+        bad = _run(
+            _k.from_davenport, n, ax3, an2, extrinsic, math.pi / 180 if degrees else 1.0, out
+        )
         if bad and strict:
             raise_nonfinite(an2, "angles")
     return out.reshape(bshape + (4,))
@@ -126,7 +127,9 @@ def davenport_angles(q, axes, order, degrees: bool, strict: bool = False):
                 raise_bad_quat(q, "q")
             q2 = q2 / np.sqrt(n2)[:, None]
         pre = axes_terms(ax3, extrinsic)
-        locked = _run(_k.to_davenport, n, q2, pre, extrinsic, 180 / math.pi if degrees else 1.0, out)
+        locked = _run(
+            _k.to_davenport, n, q2, pre, extrinsic, 180 / math.pi if degrees else 1.0, out
+        )
     return out.reshape(bshape + (3,)), locked
 
 

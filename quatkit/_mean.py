@@ -72,7 +72,9 @@ def _mean(q: np.ndarray, weights, axis, strict: bool = False) -> np.ndarray:
         w2 = np.ascontiguousarray(w2)
     nc = max(1, -(-m // _km.CHUNK))
     part = np.empty((g, nc, 10), _F64)
-    _run(_km.outer_sums, g * m, q3, w2 if w2 is not None else np.empty((1, 1)), w2 is not None, part)
+    _run(
+        _km.outer_sums, g * m, q3, w2 if w2 is not None else np.empty((1, 1)), w2 is not None, part
+    )
     k = (part.sum(axis=1) / max(m, 1))[:, _SYM]
     if strict and not np.isfinite(k).all():
         raise_nonfinite(q, "q")
@@ -146,7 +148,9 @@ def approx_equal(a, b, atol=None, degrees: bool = False) -> np.ndarray:
     dt = np.result_type(qa.dtype, qb.dtype)
     out = np.empty(bshape, dt)
     n = out.size
-    if n and _run(_ka.angle_between, n, flat(qa, bshape, dt), flat(qb, bshape, dt), out.reshape(-1)):
+    if n and _run(
+        _ka.angle_between, n, flat(qa, bshape, dt), flat(qb, bshape, dt), out.reshape(-1)
+    ):
         raise_bad_quat(qa, "a")
         raise_bad_quat(qb, "b")
     r = out < atol

@@ -21,7 +21,6 @@ NAMES = ("Rotation", "Slerp", "RotationSpline", "RigidTransform")
 SWAPPED = tuple(n for n in NAMES if hasattr(_qs, n))
 
 
-
 def _share_capabilities(ours, theirs) -> None:
     """scipy's test modules look up each method they test in scipy's array-API
     capabilities table (test metadata: which backends to skip); give quatkit's methods
@@ -57,9 +56,7 @@ def pytest_collection_finish(session):
         if mod is None or mod.__name__ in _modules:
             continue
         _modules[mod.__name__] = {
-            n: getattr(mod, n) is getattr(_qs, n)
-            for n in SWAPPED
-            if n in vars(mod)
+            n: getattr(mod, n) is getattr(_qs, n) for n in SWAPPED if n in vars(mod)
         }
 
 

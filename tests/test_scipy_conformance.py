@@ -100,10 +100,9 @@ def test_failures_are_exactly_the_listed_ones(run):
     gone = sorted(set(listed) - set(outcomes))
     assert not new, f"{len(new)} failing test(s) not on the list:\n" + "\n".join(new)
     assert not fixed, (
-        f"{len(fixed)} listed test(s) now pass; remove them from {LIST.name}:\n"
-        + "\n".join(fixed)
+        f"{len(fixed)} listed test(s) now pass; remove them from {LIST.name}:\n" + "\n".join(fixed)
     )
-    assert not gone, f"listed test(s) not collected:\n" + "\n".join(gone)
+    assert not gone, "listed test(s) not collected:\n" + "\n".join(gone)
     assert len(passed) / ran >= MIN_PASS, f"{len(passed)}/{ran} passed"
 
 

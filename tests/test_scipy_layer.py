@@ -52,7 +52,9 @@ def test_davenport_against_scipy(order, axes):
     ang = SR.from_quat(Q).as_davenport(axes, order, suppress_warnings=True)
     ours = qk.to_davenport(Q, axes, order, warn=False)
     np.testing.assert_allclose(ours, ang, atol=1e-12)
-    same_rotation(qk.from_davenport(axes, order, ang), SR.from_davenport(axes, order, ang).as_quat(), 1e-12)
+    same_rotation(
+        qk.from_davenport(axes, order, ang), SR.from_davenport(axes, order, ang).as_quat(), 1e-12
+    )
     deg = qk.to_davenport(Q[:3], axes, order, degrees=True, warn=False)
     np.testing.assert_allclose(deg, np.degrees(ang[:3]), atol=1e-10)
 
@@ -104,7 +106,9 @@ def test_approx_equal_against_scipy():
     assert ours.dtype == bool and ours.shape == (50,)
     np.testing.assert_array_equal(ours, SR.from_quat(a).approx_equal(b, atol=1.5e-8))
     assert bool(qk.approx_equal(a[0], a[0]))
-    assert not bool(qk.approx_equal([0.0, 0, 0, 1], qk.from_euler("z", 1.0), atol=0.9, degrees=True))
+    assert not bool(
+        qk.approx_equal([0.0, 0, 0, 1], qk.from_euler("z", 1.0), atol=0.9, degrees=True)
+    )
     with pytest.raises(ValueError, match="`a`"):
         qk.approx_equal([0.0, 0, 0, 0], [0.0, 0, 0, 1])
 
@@ -155,7 +159,10 @@ def test_nan_follows_scipy():
         QR.from_quat([[0.0, 0, 0, 1], [0, 0, 0, 0]])
     for ours, ref in [
         (QR.from_rotvec([np.nan, 0, 0]).as_quat(), SR.from_rotvec([np.nan, 0, 0]).as_quat()),
-        (QR.from_euler("xyz", [np.nan, 0, 0]).as_quat(), SR.from_euler("xyz", [np.nan, 0, 0]).as_quat()),
+        (
+            QR.from_euler("xyz", [np.nan, 0, 0]).as_quat(),
+            SR.from_euler("xyz", [np.nan, 0, 0]).as_quat(),
+        ),
         (QR.from_quat([np.inf, 0, 0, 1]).as_quat(), SR.from_quat([np.inf, 0, 0, 1]).as_quat()),
         (QR.identity().apply([np.nan, 1, 2]), SR.identity().apply([np.nan, 1, 2])),
     ]:
@@ -225,7 +232,11 @@ def test_one_element_calls_keep_shapes():
     assert r.apply([1.0, 2, 3]).shape == (3,)
     assert r.apply([[1.0, 2, 3]]).shape == (1, 3)
     assert QR.from_quat(Q[:1]).apply([1.0, 2, 3]).shape == (1, 3)
-    np.testing.assert_allclose(r.apply([1.0, 2, 3], inverse=True), SR.from_quat(Q[0]).apply([1.0, 2, 3], inverse=True), atol=1e-15)
+    np.testing.assert_allclose(
+        r.apply([1.0, 2, 3], inverse=True),
+        SR.from_quat(Q[0]).apply([1.0, 2, 3], inverse=True),
+        atol=1e-15,
+    )
 
 
 @pytest.mark.parametrize("module", ["quatkit._mrp", "quatkit._davenport", "quatkit._mean",

@@ -171,7 +171,9 @@ def slerp_keys(times, keys, rotvecs, table, inv_h, t, out):
     bad = 0
     for blk in prange((total + BLOCK - 1) // BLOCK):
         lo = blk * BLOCK
-        bad += _slerp_block(times, keys, rotvecs, table, inv_h, t, out, lo, min(total, lo + BLOCK) - lo)
+        bad += _slerp_block(
+            times, keys, rotvecs, table, inv_h, t, out, lo, min(total, lo + BLOCK) - lo
+        )
     return bad
 
 
@@ -229,7 +231,9 @@ def to_rotvec(q, out, scale):
         sincos_into(ys, sn, cs)
         for i in range(m):
             x, y, z, w = q[lo + i, 0], q[lo + i, 1], q[lo + i, 2], q[lo + i, 3]
-            flip = w < 0.0 or (w == 0.0 and (x < 0.0 or (x == 0.0 and (y < 0.0 or (y == 0.0 and z < 0.0)))))
+            flip = w < 0.0 or (
+                w == 0.0 and (x < 0.0 or (x == 0.0 and (y < 0.0 or (y == 0.0 and z < 0.0))))
+            )
             t = th[i]
             t2 = t * t
             k = 2.0 + t2 / 12.0 + 7.0 * t2 * t2 / 2880.0 if t <= 1e-3 else t / sn[i]

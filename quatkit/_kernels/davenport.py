@@ -129,5 +129,7 @@ def to_davenport(q, pre, extrinsic, scale, out):
     locked = 0
     for blk in prange((total + BLOCK - 1) // BLOCK):
         lo = blk * BLOCK
-        locked += _davenport_block(q, pre, sa, extrinsic, scale, out, lo, min(total, lo + BLOCK) - lo)
+        locked += _davenport_block(
+            q, pre, sa, extrinsic, scale, out, lo, min(total, lo + BLOCK) - lo
+        )
     return locked

@@ -35,8 +35,9 @@ def impls() -> dict[str, Impl]:
     return {
         "rotate": Impl(lambda r, v: r.apply(v), prepare=lambda q, v: (fq(q), v), **f64),
         "rotate_one": Impl(lambda r, v: r.apply(v), prepare=lambda q, v: (fq(q), v), **f64),
-        "multiply": Impl(lambda a, b: a * b, prepare=lambda a, b: (fq(a), fq(b)), output=asq,
-                         **f64),  # fmt: skip
+        "multiply": Impl(
+            lambda a, b: a * b, prepare=lambda a, b: (fq(a), fq(b)), output=asq, **f64
+        ),  # fmt: skip
         "normalize": Impl(fq, output=asq, note="Rotation.from_quat normalises", **f64),
         "to_matrix": Impl(lambda r: r.as_matrix(), prepare=lambda q: (fq(q),), **f64),
         "from_matrix": Impl(R.from_matrix, output=asq, **f64),
@@ -44,7 +45,12 @@ def impls() -> dict[str, Impl]:
         "to_euler": Impl(lambda r: r.as_euler(SEQ), prepare=lambda q: (fq(q),), **f64),
         "to_rotvec": Impl(lambda r: r.as_rotvec(), prepare=lambda q: (fq(q),), **f64),
         "from_rotvec": Impl(R.from_rotvec, output=asq, **f64),
-        "slerp": Impl(slerp, prepare=lambda a, b, t: (fq(a), fq(b), t.astype(np.float64)),
-                      output=asq, note="via rotation vectors, as the scipy row", **f64),  # fmt: skip
+        "slerp": Impl(
+            slerp,
+            prepare=lambda a, b, t: (fq(a), fq(b), t.astype(np.float64)),
+            output=asq,
+            note="via rotation vectors, as the scipy row",
+            **f64,
+        ),  # fmt: skip
         "sample_slerp": Impl(sample_slerp, prepare=tracks, note="Slerp per track", **f64),
     }

@@ -18,9 +18,9 @@ both kinds).
 
 from __future__ import annotations
 
+from ._rigid import RigidTransform as RigidTransform
 from ._rotation import Rotation as Rotation
 from ._slerp import Slerp as Slerp
-from ._rigid import RigidTransform as RigidTransform
 from ._spline import RotationSpline as RotationSpline
 
 __all__ = ["Rotation", "Slerp", "RotationSpline", "RigidTransform"]

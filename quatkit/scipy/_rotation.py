@@ -27,7 +27,6 @@ import re
 import warnings
 
 import numpy as np
-
 from scipy._lib._util import _transition_to_rng, check_random_state
 
 from . import _ops
@@ -69,8 +68,7 @@ def _parse_seq(seq: str, exact3: bool):
             raise ValueError(f"Expected 3 axes, got {seq}.")
     elif not 1 <= len(seq) <= 3:
         raise ValueError(
-            "Expected axis specification to be a non-empty string of upto 3 characters, "
-            f"got {seq}"
+            f"Expected axis specification to be a non-empty string of upto 3 characters, got {seq}"
         )
     intrinsic = re.match(r"^[XYZ]{1,3}$", seq) is not None
     extrinsic = re.match(r"^[xyz]{1,3}$", seq) is not None
@@ -146,7 +144,7 @@ class Rotation:
         self._quat = q
 
     @classmethod
-    def _wrap(cls, q: np.ndarray) -> "Rotation":
+    def _wrap(cls, q: np.ndarray) -> Rotation:
         r = object.__new__(cls)
         r._quat = q
         return r
@@ -154,7 +152,7 @@ class Rotation:
     # ------------------------------------------------------------------ constructors
 
     @staticmethod
-    def from_quat(quat, *, scalar_first: bool = False) -> "Rotation":
+    def from_quat(quat, *, scalar_first: bool = False) -> Rotation:
         """Rotations from quaternions ``(..., 4)``, normalised (scalar last unless
         ``scalar_first``). A zero or NaN quaternion is a ``ValueError``.
 
@@ -171,7 +169,7 @@ class Rotation:
         return Rotation._wrap(_ops.normalize(q))
 
     @staticmethod
-    def from_matrix(matrix, *, assume_valid: bool = False) -> "Rotation":
+    def from_matrix(matrix, *, assume_valid: bool = False) -> Rotation:
         """Rotations from ``(..., 3, 3)`` matrices; matrices that are not orthogonal are
         replaced by the nearest rotation matrix, a determinant ≤ 0 is a ``ValueError``;
         ``assume_valid=True`` skips both checks.
@@ -183,13 +181,11 @@ class Rotation:
         """
         m = _f64(matrix)
         if m.ndim < 2 or m.shape[-2:] != (3, 3):
-            raise ValueError(
-                f"Expected `matrix` to have shape (3, 3) or (N, 3, 3), got {m.shape}"
-            )
+            raise ValueError(f"Expected `matrix` to have shape (3, 3) or (N, 3, 3), got {m.shape}")
         return Rotation._wrap(_ops.from_matrix(m, assume_valid))
 
     @staticmethod
-    def from_rotvec(rotvec, degrees: bool = False) -> "Rotation":
+    def from_rotvec(rotvec, degrees: bool = False) -> Rotation:
         """Rotations from rotation vectors ``(..., 3)`` (axis × angle).
 
         Examples
@@ -203,7 +199,7 @@ class Rotation:
         return Rotation._wrap(_ops.from_rotvec(rv, _DEG if degrees else 1.0))
 
     @staticmethod
-    def from_mrp(mrp) -> "Rotation":
+    def from_mrp(mrp) -> Rotation:
         """Rotations from modified Rodrigues parameters ``(..., 3)``.
 
         Examples
@@ -217,7 +213,7 @@ class Rotation:
         return Rotation._wrap(_ops.from_mrp(p))
 
     @staticmethod
-    def from_euler(seq: str, angles, degrees: bool = False) -> "Rotation":
+    def from_euler(seq: str, angles, degrees: bool = False) -> Rotation:
         """Rotations from Euler angles: ``seq`` of 1 to 3 axes, ``'xyz'`` extrinsic,
         ``'XYZ'`` intrinsic; ``angles`` ``(..., len(seq))`` (a scalar or ``(1,)`` for a
         single one-axis rotation).
@@ -240,7 +236,7 @@ class Rotation:
         return Rotation._wrap(q)
 
     @staticmethod
-    def from_davenport(axes, order: str, angles, degrees: bool = False) -> "Rotation":
+    def from_davenport(axes, order: str, angles, degrees: bool = False) -> Rotation:
         """Rotations about 1 to 3 ``axes`` (consecutive ones orthogonal) by ``angles``,
         ``order`` ``'e'``/``'extrinsic'`` or ``'i'``/``'intrinsic'``.
 
@@ -257,7 +253,7 @@ class Rotation:
         return Rotation._wrap(q)
 
     @staticmethod
-    def identity(num: int | None = None, *, shape=None) -> "Rotation":
+    def identity(num: int | None = None, *, shape=None) -> Rotation:
         """The identity rotation: single, ``num`` of them, or of batch ``shape``.
 
         Examples
@@ -270,7 +266,7 @@ class Rotation:
 
     @staticmethod
     @_transition_to_rng("random_state", position_num=2)
-    def random(num: int | None = None, rng=None, *, shape=None) -> "Rotation":
+    def random(num: int | None = None, rng=None, *, shape=None) -> Rotation:
         """Rotations drawn uniformly (normalised 4-D Gaussians from ``rng``: the same
         stream, so the same rotations, as scipy for the same seed).
 
@@ -284,7 +280,7 @@ class Rotation:
         return Rotation._wrap(_ops.normalize(sample))
 
     @staticmethod
-    def concatenate(rotations) -> "Rotation":
+    def concatenate(rotations) -> Rotation:
         """One object holding all ``rotations`` (Rotation objects, single or 1-D).
 
         Examples
@@ -320,7 +316,7 @@ class Rotation:
         return Rotation._wrap(q), rssd
 
     @classmethod
-    def create_group(cls, group: str, axis: str = "Z") -> "Rotation":
+    def create_group(cls, group: str, axis: str = "Z") -> Rotation:
         """A finite rotation group: ``'I'``, ``'O'``, ``'T'``, ``'Dn'``, ``'Cn'``
         (scipy's group tables, built through this class).
 
@@ -390,12 +386,16 @@ class Rotation:
         array([0.1, 0.2, 0.3])
         """
         _, intrinsic, order = _seq(seq, exact3=True)
-        out, locked = _ops.to_euler(self._quat, order, not intrinsic, 1.0 / _DEG if degrees else 1.0)
+        out, locked = _ops.to_euler(
+            self._quat, order, not intrinsic, 1.0 / _DEG if degrees else 1.0
+        )
         if locked and not suppress_warnings:
             warnings.warn(_GIMBAL, UserWarning, stacklevel=2)
         return out
 
-    def as_davenport(self, axes, order: str, degrees: bool = False, *, suppress_warnings: bool = False):
+    def as_davenport(
+        self, axes, order: str, degrees: bool = False, *, suppress_warnings: bool = False
+    ):
         """Angles ``(..., 3)`` about three ``axes`` (consecutive ones orthogonal).
 
         Examples
@@ -471,7 +471,7 @@ class Rotation:
         _refuse_scipy(other)
         return NotImplemented
 
-    def __pow__(self, n, modulus=None) -> "Rotation":
+    def __pow__(self, n, modulus=None) -> Rotation:
         """``n``-fold composition (fractional: along the shortest path), as scipy.
 
         Examples
@@ -496,7 +496,7 @@ class Rotation:
             return type(self)._wrap(q.copy())
         return type(self)._wrap(_ops.power(q, float(n)))
 
-    def inv(self) -> "Rotation":
+    def inv(self) -> Rotation:
         """The inverse rotations.
 
         Examples
@@ -518,7 +518,7 @@ class Rotation:
         m = _ops.magnitude(self._quat)
         return m[()] if m.ndim == 0 else m
 
-    def approx_equal(self, other: "Rotation", atol=None, degrees: bool = False):
+    def approx_equal(self, other: Rotation, atol=None, degrees: bool = False):
         """Whether each rotation is within ``atol`` (radians, or degrees; default 1e-8
         rad) of ``other``: the angle of ``other * self.inv()``.
 
@@ -547,7 +547,7 @@ class Rotation:
         m = _ops.magnitude(d) < atol
         return m[()] if m.ndim == 0 else m
 
-    def mean(self, weights=None, axis=None) -> "Rotation":
+    def mean(self, weights=None, axis=None) -> Rotation:
         """Weighted chordal L2 mean over ``axis`` (default: all batch axes). See
         :func:`quatkit.mean`.
 
@@ -608,7 +608,7 @@ class Rotation:
         for i in range(self._quat.shape[0]):
             yield type(self)._wrap(self._quat[i].copy())
 
-    def __getitem__(self, indexer) -> "Rotation":
+    def __getitem__(self, indexer) -> Rotation:
         q = self._quat
         if q.ndim == 1:
             raise TypeError("Single rotation is not subscriptable.")
@@ -620,7 +620,7 @@ class Rotation:
             return type(self)._wrap(np.array(q[indexer + (Ellipsis,)]))
         return type(self)._wrap(np.array(q[indexer, ...]))
 
-    def __setitem__(self, indexer, value: "Rotation") -> None:
+    def __setitem__(self, indexer, value: Rotation) -> None:
         if self._quat.ndim == 1:
             raise TypeError("Single rotation is not subscriptable.")
         if not isinstance(value, Rotation):
@@ -647,7 +647,7 @@ class Rotation:
     # ------------------------------------------------------------------ interop
 
     @staticmethod
-    def from_scipy(rotation) -> "Rotation":
+    def from_scipy(rotation) -> Rotation:
         """The same rotations as a ``scipy.spatial.transform.Rotation`` (copied).
 
         Examples
