@@ -92,10 +92,19 @@ class RigidTransform:
             raise ValueError(f"Expected `matrix` to have shape (..., 4, 4), got {m.shape}.")
         ok = np.all(m[..., 3, :] == np.array([0.0, 0.0, 0.0, 1.0]), axis=-1)
         if not np.all(ok):
-            idx = () if ok.shape == () else tuple(int(i[0]) for i in np.nonzero(~ok))
+            # scipy's two backends word it apart: an int index and a full stop for up to
+            # one batch axis, a tuple index beyond
+            if m.ndim <= 3:
+                idx = int(np.flatnonzero(~ok)[0])
+                vals = m.reshape(-1, 4, 4)[idx, 3]
+                end = "."
+            else:
+                idx = tuple(int(i[0]) for i in np.nonzero(~ok))
+                vals = m[idx + (3, Ellipsis)]
+                end = ""
             raise ValueError(
                 f"Expected last row of transformation matrix {idx} to be "
-                f"exactly [0, 0, 0, 1], got {m[idx + (3, Ellipsis)]}"
+                f"exactly [0, 0, 0, 1], got {vals}{end}"
             )
         self._m = None
         if normalize:
@@ -248,6 +257,8 @@ class RigidTransform:
         if not all(isinstance(x, RigidTransform) for x in transforms):
             raise TypeError("input must contain RigidTransform objects only")
         parts = [x._parts() for x in transforms]
+        if not parts:
+            raise IndexError("list index out of range")  # as scipy, which reads the first
         q = np.concatenate([np.atleast_2d(p[0]) for p in parts])
         t = np.concatenate([np.atleast_2d(p[1]) for p in parts])
         return RigidTransform._from_parts(q, t)
@@ -411,11 +422,6 @@ class RigidTransform:
         >>> (RigidTransform.from_translation([2.0, 4, 6]) ** 0.5).translation
         array([1., 2., 3.])
         """
-        if isinstance(n, np.ndarray):
-            if n.shape == (1,):
-                n = n[0]
-            elif n.ndim != 0:
-                raise ValueError("Array exponent must be a scalar")
         return RigidTransform._from_parts(*_r._power(*self._parts(), float(n)))
 
     def inv(self) -> "RigidTransform":
@@ -442,9 +448,11 @@ class RigidTransform:
         array([ 0., -2., -3.])
         """
         v = _f64(vector)
-        if v.ndim == 0 or v.shape[-1] != 3:
-            raise ValueError(f"Expected vector to have shape (..., 3), got {v.shape}.")
         q, t = self._parts()
+        if v.ndim == 0 or v.shape[-1] != 3:
+            if q.ndim <= 2 and v.ndim < 3:  # scipy's wording for its compiled backend
+                raise ValueError(f"Expected vector to have shape (N, 3), or (3,), got {v.shape}.")
+            raise ValueError(f"Expected vector to have shape (..., 3), got {v.shape}.")
         try:
             np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
         except ValueError:
