@@ -75,6 +75,29 @@ def _rows(a: np.ndarray, bshape: tuple, core: int) -> np.ndarray:
     return np.broadcast_to(a, bshape + (core,)).reshape(-1, core)
 
 
+def _bshape(*shapes: tuple) -> tuple:
+    """``np.broadcast_shapes`` with the cheap cases first (equal shapes, single
+    elements): a one-element call spends most of its time in such bookkeeping."""
+    first = shapes[0]
+    out = first
+    for s in shapes[1:]:
+        if s == out or not s:
+            continue
+        if not out:
+            out = s
+            continue
+        return np.broadcast_shapes(*shapes)
+    return out
+
+
+def _dtype(*arrays) -> np.dtype:
+    dt = arrays[0].dtype
+    for a in arrays[1:]:
+        if a.dtype != dt:
+            return np.result_type(*arrays)
+    return dt
+
+
 def _n(bshape: tuple) -> int:
     n = 1
     for s in bshape:
@@ -83,9 +106,9 @@ def _n(bshape: tuple) -> int:
 
 
 def _compose(q1, t1, q2, t2):
-    bshape = np.broadcast_shapes(q1.shape[:-1], t1.shape[:-1], q2.shape[:-1], t2.shape[:-1])
+    bshape = _bshape(q1.shape[:-1], t1.shape[:-1], q2.shape[:-1], t2.shape[:-1])
     n = _n(bshape)
-    dt = np.result_type(q1, t1, q2, t2)
+    dt = _dtype(q1, t1, q2, t2)
     qo = np.empty(bshape + (4,), dt)
     to = np.empty(bshape + (3,), dt)
     if n:
@@ -108,9 +131,9 @@ def _inverse(q, t):
 
 def _apply(q, t, v, inverse=False):
     """Broadcast apply; ``q`` and ``t`` share one batch shape."""
-    bshape = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
+    bshape = _bshape(q.shape[:-1], v.shape[:-1])
     n = _n(bshape)
-    dt = np.result_type(q, t, v)
+    dt = _dtype(q, t, v)
     out = np.empty(bshape + (3,), dt)
     if n == 0:
         return out
@@ -145,7 +168,7 @@ def _matrix3(q: np.ndarray) -> np.ndarray:
 
 
 def _to_matrix(q, t):
-    out = np.empty(q.shape[:-1] + (4, 4), np.result_type(q, t))
+    out = np.empty(q.shape[:-1] + (4, 4), _dtype(q, t))
     n = q.size // 4
     if n:
         _run(_k.to_matrix, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 4, 4))
@@ -162,7 +185,7 @@ def _from_exp_coords(xi):
 
 
 def _to_exp_coords(q, t):
-    out = np.empty(q.shape[:-1] + (6,), np.result_type(q, t))
+    out = np.empty(q.shape[:-1] + (6,), _dtype(q, t))
     n = q.size // 4
     if n:
         _run(_k.to_exp_coords, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 6))
@@ -170,7 +193,7 @@ def _to_exp_coords(q, t):
 
 
 def _to_dual_quat(q, t, scalar_first=False):
-    out = np.empty(q.shape[:-1] + (8,), np.result_type(q, t))
+    out = np.empty(q.shape[:-1] + (8,), _dtype(q, t))
     n = q.size // 4
     if n:
         _run(_k.to_dual_quat, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 8),

@@ -405,7 +405,7 @@ class RigidTransform:
         (q1, t1), (q2, t2) = self._parts(), other._parts()
         s1, s2 = q1.shape[:-1] or (1,), q2.shape[:-1] or (1,)
         try:
-            np.broadcast_shapes(s1, s2)
+            _r._bshape(s1, s2)
         except ValueError:
             raise ValueError(
                 f"Cannot broadcast {s1} transforms in first to {s2} transforms in "
@@ -454,7 +454,7 @@ class RigidTransform:
                 raise ValueError(f"Expected vector to have shape (N, 3), or (3,), got {v.shape}.")
             raise ValueError(f"Expected vector to have shape (..., 3), got {v.shape}.")
         try:
-            np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
+            _r._bshape(q.shape[:-1], v.shape[:-1])
         except ValueError:
             raise ValueError(
                 f"operands could not be broadcast together: {q.shape[:-1]} transforms, "
