@@ -242,3 +242,29 @@ def to_rotvec(q, out, scale):
             out[lo + i, 1] = k * y
             out[lo + i, 2] = k * z
     return 0
+
+
+@scalar
+def _compose_block(af, bf, of, stream):
+    """One block of :func:`compose_pairs`, indexed from 0 (so that LLVM vectorises)."""
+    for n in range(of.shape[0] // 4):
+        j = 4 * n
+        r = qmul((af[j], af[j + 1], af[j + 2], af[j + 3]), (bf[j], bf[j + 1], bf[j + 2], bf[j + 3]))
+        s = 1.0 / math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
+        put(of, j, r[0] * s, stream)
+        put(of, j + 1, r[1] * s, stream)
+        put(of, j + 2, r[2] * s, stream)
+        put(of, j + 3, r[3] * s, stream)
+    fence(stream)
+
+
+@batch
+def compose_pairs(af, bf, of, stream):
+    """:func:`compose` of two batches of equal length given flat (``(4 n,)`` views of
+    C-contiguous arrays) into a flat ``of``, by blocks."""
+    total = of.shape[0] // 4
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        _compose_block(af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], of[4 * lo : 4 * hi], stream)
+    return 0
