@@ -83,7 +83,8 @@ def compose(a: np.ndarray, b: np.ndarray):
         out = np.empty(bshape + (4,), F64)
     if n >= PARALLEL_THRESHOLD:
         nt = stream_flag(out.nbytes, out, (a2, b2))
-        if a2.shape[0] == n and b2.shape[0] == n and a2.flags.c_contiguous and b2.flags.c_contiguous:
+        full = a2.shape[0] == n and b2.shape[0] == n
+        if full and a2.flags.c_contiguous and b2.flags.c_contiguous:
             _kc.compose_pairs.parallel(a2.reshape(-1), b2.reshape(-1), out.reshape(-1), nt)
         else:
             _kc.compose.parallel(a2, b2, out.reshape(n, 4), nt)
