@@ -146,7 +146,10 @@ def _apply(q, t, v, inverse=False):
             m, c, d = np.ascontiguousarray(m.T), tt, zero
         else:
             c, d = zero, tt
-        _run(_k.apply_one, n, m, c, d, _rows(v, bshape, 3), out.reshape(-1, 3))
+        if v.shape[:-1] == bshape and v.dtype == F64 and v.flags.c_contiguous:
+            _run(_k.apply_one_flat, n, m, c, d, v.reshape(-1), out.reshape(-1))
+        else:
+            _run(_k.apply_one, n, m, c, d, _rows(v, bshape, 3), out.reshape(-1, 3))
         return out
     if (
         q.shape[:-1] == bshape and v.shape[:-1] == bshape and t.shape[:-1] == bshape

@@ -324,3 +324,29 @@ def apply_pairs(qf, tf, vf, of, inverse):
         hi = min(total, lo + _BLOCK)
         _apply_block(qf[4 * lo : 4 * hi], tf[3 * lo : 3 * hi], vf[3 * lo : 3 * hi],
                      of[3 * lo : 3 * hi], inverse)  # fmt: skip
+
+
+@scalar
+def _one_block(m, c, d, vf, of):
+    """One block of :func:`apply_one_flat`, indexed from 0 so that LLVM vectorises it."""
+    m00, m01, m02 = m[0, 0], m[0, 1], m[0, 2]
+    m10, m11, m12 = m[1, 0], m[1, 1], m[1, 2]
+    m20, m21, m22 = m[2, 0], m[2, 1], m[2, 2]
+    c0, c1, c2 = c[0], c[1], c[2]
+    d0, d1, d2 = d[0], d[1], d[2]
+    for i in range(of.shape[0] // 3):
+        j = 3 * i
+        x, y, z = vf[j] - c0, vf[j + 1] - c1, vf[j + 2] - c2
+        of[j] = (m00 * x + m01 * y + m02 * z) + d0
+        of[j + 1] = (m10 * x + m11 * y + m12 * z) + d1
+        of[j + 2] = (m20 * x + m21 * y + m22 * z) + d2
+
+
+@batch
+def apply_one_flat(m, c, d, vf, of):
+    """:func:`apply_one` of flat ``(3 n,)`` views of C-contiguous points, by blocks."""
+    total = of.shape[0] // 3
+    for blk in prange((total + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        hi = min(total, lo + _BLOCK)
+        _one_block(m, c, d, vf[3 * lo : 3 * hi], of[3 * lo : 3 * hi])
