@@ -83,6 +83,14 @@ def test_apply_one_transform_many_points(inverse):
     # a batch of one transform takes the same path
     out = rigid.apply(q[None], t[None], v, inverse=inverse)
     np.testing.assert_allclose(out, expected, atol=1e-12)
+    # strided points (the 2-D loop) and float32 points
+    w = rng.normal(size=(2000, 3))[::2]
+    expected = _sci(q, t).apply(w, inverse=inverse)
+    np.testing.assert_allclose(rigid.apply(q, t, w, inverse=inverse), expected, atol=1e-12)
+    out = rigid.apply(q.astype(np.float32), t.astype(np.float32), w.astype(np.float32),
+                      inverse=inverse)  # fmt: skip
+    assert out.dtype == np.float32
+    np.testing.assert_allclose(out, expected, atol=2e-5)
 
 
 def test_non_unit_quaternion_is_normalised():
