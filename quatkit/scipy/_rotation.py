@@ -136,12 +136,10 @@ class Rotation:
         if q.ndim == 0 or q.shape[-1] != 4:
             raise ValueError(f"Expected `quat` to have shape (..., 4), got {q.shape}.")
         if scalar_first:
-            q = np.roll(q, -1, axis=-1)
-        if normalize:
-            q = _ops.normalize(q)
-        elif copy and q is quat or (copy and not scalar_first):
+            q = np.roll(q, -1, axis=-1)  # a new array
+        elif copy and not normalize and q is quat:
             q = q.copy()
-        self._quat = q
+        self._quat = _ops.normalize(q) if normalize else q
 
     @classmethod
     def _wrap(cls, q: np.ndarray) -> Rotation:

@@ -59,7 +59,7 @@ class Slerp:
             raise ValueError("Times must be in strictly increasing order.")
         self.rotations = rotations[:-1]
         self.rotvecs = (self.rotations.inv() * rotations[1:]).as_rotvec()
-        self._keys = np.ascontiguousarray(q)
+        self._keys = np.array(q, order="C")  # its own copy
         self._table = _ops.slerp_table(times)
 
     def __call__(self, times) -> Rotation:
