@@ -18,6 +18,8 @@ WARMUP_MODULES = (
     "quatkit.interpolate",
     "quatkit.pointcloud",
     "quatkit.animation",
+    "quatkit.rigid",
+    "quatkit.scipy._spline",
 )
 
 OPTIONAL = ("quaternion", "quaternionic", "rowan", "dask", "distributed", "laspy", "matplotlib")

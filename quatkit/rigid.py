@@ -524,3 +524,23 @@ def power(q, t, n: float) -> tuple[np.ndarray, np.ndarray]:
     if not np.isfinite(nn):
         raise ValueError(f"Expected `n` to be finite, got {n!r}.")
     return _power(*_pair(q, t), nn)
+
+
+def _warmup(dtype: np.dtype, n: int) -> None:
+    """Call every function once (``quatkit warmup`` compiles their kernels)."""
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(n, 4)).astype(dtype)
+    t = rng.normal(size=(n, 3)).astype(dtype)
+    v = rng.normal(size=(max(n, _ONE_MIN), 3)).astype(dtype)
+    compose(q, t, q, t)
+    for inv in (False, True):
+        apply(q, t, v[:n], inverse=inv)
+        apply(q[0], t[0], v, inverse=inv)
+    inverse(q, t)
+    from_matrix(to_matrix(q, t))
+    from_exp_coords(to_exp_coords(q, t))
+    for sf in (False, True):
+        dq = to_dual_quat(q, t, scalar_first=sf)
+        from_dual_quat(dq, scalar_first=sf)
+        normalize_dual_quat(dq, scalar_first=sf)
+    power(q, t, 0.5)

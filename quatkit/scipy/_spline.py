@@ -228,3 +228,14 @@ class RotationSpline:
         if single:
             out = out[0]
         return Rotation._wrap(out) if order == 0 else out
+
+
+def _warmup(dtype: np.dtype, n: int) -> None:
+    """Evaluate a small spline at every order (``quatkit warmup`` compiles the kernel;
+    the spline is float64 only, as scipy's)."""
+    if dtype != np.float64:
+        return
+    spline = RotationSpline([0.0, 1.0, 2.0], Rotation.from_rotvec([[0, 0, 0], [0, 0, 1], [0, 1, 1]]))
+    x = np.linspace(-0.5, 2.5, n)
+    for order in (0, 1, 2):
+        spline(x, order)
