@@ -251,3 +251,21 @@ def test_docstring_examples_run(module):
     res = doctest.testmod(mod, extraglobs=globs, optionflags=doctest.ELLIPSIS)
     assert res.failed == 0
     assert res.attempted > 0 or module == "quatkit.scipy"
+
+
+def test_bench_has_a_quatkit_scipy_row_that_agrees_with_scipy():
+    from quatkit.bench.ops import registry
+    from quatkit.bench.runner import gate
+
+    ops, _ = registry(("quatkit", "quatkit.scipy"))
+    names = [n for n, op in ops.items() if "quatkit.scipy" in op.impls]
+    assert {"rotate", "multiply", "from_euler", "to_euler", "to_matrix"} <= set(names)
+    for name in names:
+        op = ops[name]
+        inputs = op.make(64, np.float64)
+        ref = op.impls["scipy"]
+        expect = ref.output(ref.run(*(ref.prepare(*inputs) if ref.prepare else inputs)))
+        impl = op.impls["quatkit.scipy"]
+        got = impl.output(impl.run(*(impl.prepare(*inputs) if impl.prepare else inputs)))
+        ok, err = gate(op, got, expect, np.float64)
+        assert ok, (name, err)

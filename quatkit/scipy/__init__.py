@@ -14,6 +14,12 @@ messages. Objects of this module and of scipy do not mix: ``quatkit_rotation *
 scipy_rotation`` is a ``TypeError``; convert with ``Rotation.from_scipy(r)`` /
 ``r.to_scipy()`` (or :func:`quatkit.from_scipy` / :func:`quatkit.to_scipy`, which accept
 both kinds).
+
+Taken from scipy rather than reimplemented (rare, non-batch): ``Rotation.create_group``
+(scipy's tables of the finite groups, built through this class) and the handling of the
+``rng`` / ``random_state`` argument of ``Rotation.random`` (so that a seed gives the same
+rotations as scipy). ``Rotation.reduce`` is computed with NumPy. Everything else runs
+through quatkit's kernels.
 """
 
 from __future__ import annotations
