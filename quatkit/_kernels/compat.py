@@ -11,11 +11,26 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, scalar, serial
+from ._jit import batch, inline, scalar, serial
 from ._layout import row_step as _step
 from ._mathfn import atan2, atan2_into, sincos, sincos_into
 from ._scalar import qmul, qrotate
 from ._store import BLOCK, fence, put
+
+
+@inline
+def compose_unit(p, q):
+    """``normalise(p ⊗ q)`` with scipy's order of operations (``w q_v + w' p_v + p_v ×
+    q_v``, then a division by the norm), so that products agree with scipy's bits in most
+    cases: ``r.inv() * r`` comes out as the exact identity, as scipy's."""
+    px, py, pz, pw = p[0], p[1], p[2], p[3]
+    qx, qy, qz, qw = q[0], q[1], q[2], q[3]
+    x = pw * qx + qw * px + (py * qz - pz * qy)
+    y = pw * qy + qw * py + (pz * qx - px * qz)
+    z = pw * qz + qw * pz + (px * qy - py * qx)
+    w = pw * qw - px * qx - py * qy - pz * qz
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / n, y / n, z / n, w / n
 
 
 @batch
@@ -44,12 +59,13 @@ def compose(a, b, out, stream):
     for blk in prange((total + BLOCK - 1) // BLOCK):
         for n in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
             i, j = n * sa, n * sb
-            r = qmul((a[i, 0], a[i, 1], a[i, 2], a[i, 3]), (b[j, 0], b[j, 1], b[j, 2], b[j, 3]))
-            s = 1.0 / math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
-            put(out, (n, 0), r[0] * s, stream)
-            put(out, (n, 1), r[1] * s, stream)
-            put(out, (n, 2), r[2] * s, stream)
-            put(out, (n, 3), r[3] * s, stream)
+            r = compose_unit(
+                (a[i, 0], a[i, 1], a[i, 2], a[i, 3]), (b[j, 0], b[j, 1], b[j, 2], b[j, 3])
+            )
+            put(out, (n, 0), r[0], stream)
+            put(out, (n, 1), r[1], stream)
+            put(out, (n, 2), r[2], stream)
+            put(out, (n, 3), r[3], stream)
         fence(stream)
     return 0
 
@@ -249,12 +265,13 @@ def _compose_block(af, bf, of, stream):
     """One block of :func:`compose_pairs`, indexed from 0 (so that LLVM vectorises)."""
     for n in range(of.shape[0] // 4):
         j = 4 * n
-        r = qmul((af[j], af[j + 1], af[j + 2], af[j + 3]), (bf[j], bf[j + 1], bf[j + 2], bf[j + 3]))
-        s = 1.0 / math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
-        put(of, j, r[0] * s, stream)
-        put(of, j + 1, r[1] * s, stream)
-        put(of, j + 2, r[2] * s, stream)
-        put(of, j + 3, r[3] * s, stream)
+        r = compose_unit(
+            (af[j], af[j + 1], af[j + 2], af[j + 3]), (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
+        )
+        put(of, j, r[0], stream)
+        put(of, j + 1, r[1], stream)
+        put(of, j + 2, r[2], stream)
+        put(of, j + 3, r[3], stream)
     fence(stream)
 
 
