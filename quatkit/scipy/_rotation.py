@@ -90,21 +90,6 @@ def _shape_msg(name: str, shape: tuple, k: int) -> str:
     return f"Expected `{name}` to have shape (..., {k}), got {shape}"
 
 
-def _order(order) -> bool:
-    if order in ("e", "extrinsic"):
-        return True
-    if order in ("i", "intrinsic"):
-        return False
-    raise ValueError(
-        "order should be 'e'/'extrinsic' for extrinsic sequences or 'i'/'intrinsic' for "
-        f"intrinsic sequences, got {order}"
-    )
-
-
-def _batch_shape(shape: tuple) -> tuple:
-    return shape[:-1]
-
-
 def _count(shape: tuple):
     """scipy's wording for a batch in messages: a count for 1-D batches, else a shape."""
     return shape[0] if len(shape) == 1 else shape
@@ -431,9 +416,7 @@ class Rotation:
             return out
         if v.ndim == 0 or v.shape[-1] != 3:
             raise ValueError(f"Expected input of shape (..., 3), got {v.shape}.")
-        if v.ndim == 1 and q.ndim > 1:
-            v = v.reshape(1, 3)
-        elif v.ndim == 1:
+        if v.ndim == 1:  # scipy treats one vector as a batch of one
             v = v.reshape(1, 3)
         out = _ops.apply(q, v, inverse)
         if out is None:
