@@ -285,3 +285,36 @@ def compose_pairs(af, bf, of, stream):
         hi = min(total, lo + BLOCK)
         _compose_block(af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], of[4 * lo : 4 * hi], stream)
     return 0
+
+
+@scalar
+def _matrix_block(qf, of, stream):
+    """One block of :func:`to_matrix_unit`, indexed from 0 (so that LLVM vectorises)."""
+    for n in range(qf.shape[0] // 4):
+        i = 4 * n
+        j = 9 * n
+        x, y, z, w = qf[i], qf[i + 1], qf[i + 2], qf[i + 3]
+        x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+        xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+        put(of, j, x2 - y2 - z2 + w2, stream)
+        put(of, j + 1, 2.0 * (xy - zw), stream)
+        put(of, j + 2, 2.0 * (xz + yw), stream)
+        put(of, j + 3, 2.0 * (xy + zw), stream)
+        put(of, j + 4, -x2 + y2 - z2 + w2, stream)
+        put(of, j + 5, 2.0 * (yz - xw), stream)
+        put(of, j + 6, 2.0 * (xz - yw), stream)
+        put(of, j + 7, 2.0 * (yz + xw), stream)
+        put(of, j + 8, -x2 - y2 + z2 + w2, stream)
+    fence(stream)
+
+
+@batch
+def to_matrix_unit(qf, of, stream):
+    """scipy's ``as_matrix`` of unit quaternions (its formula, so its bits: no division
+    by the norm), flat ``(4 n,)`` in, flat ``(9 n,)`` out, by blocks."""
+    total = qf.shape[0] // 4
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        _matrix_block(qf[4 * lo : 4 * hi], of[9 * lo : 9 * hi], stream)
+    return 0

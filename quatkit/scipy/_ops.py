@@ -131,11 +131,13 @@ def apply(q: np.ndarray, v: np.ndarray, inverse: bool):
 
 
 def to_matrix(q: np.ndarray) -> np.ndarray:
+    """Matrices of unit quaternions with scipy's formula."""
     out = np.empty(q.shape[:-1] + (3, 3), F64)
     n = out.size // 9
     if n:
-        o = out.reshape(n, 3, 3)
-        _run(_kr.to_matrix, n, _rows(q, 4), o, stream_flag(out.nbytes, out, (q,)))
+        qf = q.reshape(-1) if q.flags.c_contiguous else np.ascontiguousarray(q).reshape(-1)
+        of = out.reshape(-1)
+        _run(_kc.to_matrix_unit, n, qf, of, stream_flag(out.nbytes, out, (qf,)))
     return out
 
 
