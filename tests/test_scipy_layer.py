@@ -269,3 +269,12 @@ def test_bench_has_a_quatkit_scipy_row_that_agrees_with_scipy():
         got = impl.output(impl.run(*(impl.prepare(*inputs) if impl.prepare else inputs)))
         ok, err = gate(op, got, expect, np.float64)
         assert ok, (name, err)
+
+
+def test_single_rotations_count_as_one_of_many_where_scipy_does():
+    a, b = QR.from_quat(Q[0]), QR.from_quat(Q[1])
+    sa, sb = SR.from_quat(Q[0]), SR.from_quat(Q[1])
+    assert a.approx_equal(b).shape == sa.approx_equal(sb).shape == (1,)
+    assert a.mean(axis=0).single and sa.mean(axis=0).single
+    assert a.mean(axis=()).shape == sa.mean(axis=()).shape == (1,)
+    same_rotation(a.mean(weights=[2.0]).as_quat(), sa.mean(weights=[2.0]).as_quat(), 1e-12)

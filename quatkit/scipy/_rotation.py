@@ -518,7 +518,10 @@ class Rotation:
             atol = 1e-8
         elif degrees:
             atol = atol * _DEG
-        d = _ops.compose(other._quat, _ops.inv(self._quat))
+        a, b = self._quat, other._quat
+        if a.ndim <= 2 and b.ndim <= 2:  # as scipy: single rotations count as one of many
+            a, b = np.atleast_2d(a), np.atleast_2d(b)
+        d = _ops.compose(b, _ops.inv(a))
         if d is None:
             raise ValueError(
                 "Expected broadcastable shapes in both rotations, got "
@@ -540,7 +543,8 @@ class Rotation:
         """
         from .._mean import _mean
 
-        return type(self)._wrap(_mean(self._quat, weights, axis))
+        # as scipy, a single rotation averages as a batch of one
+        return type(self)._wrap(_mean(np.atleast_2d(self._quat), weights, axis))
 
     def reduce(self, left=None, right=None, return_indices: bool = False):
         """Reduce this rotation with the groups ``left`` and ``right``: ``q = l * p * r``
