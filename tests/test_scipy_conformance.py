@@ -60,6 +60,7 @@ def run(tmp_path_factory):
     env.pop("SCIPY_ARRAY_API", None)  # NumPy inputs only
     cmd = [
         sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+        "-p", "no:randomly",  # scipy's order and seeds, if pytest-randomly is installed
         "-p", "scipy_conformance_plugin", "-W", "ignore::DeprecationWarning",
         f"--rootdir={Path(scipy.__file__).resolve().parent.parent}",
         "--pyargs", *[f"scipy.spatial.transform.tests.{m}" for m in present],
