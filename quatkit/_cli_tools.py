@@ -20,6 +20,7 @@ WARMUP_MODULES = (
     "quatkit.animation",
     "quatkit.rigid",
     "quatkit.scipy._spline",
+    "quatkit.scipy._rotation",
 )
 
 OPTIONAL = ("quaternion", "quaternionic", "rowan", "dask", "distributed", "laspy", "matplotlib")

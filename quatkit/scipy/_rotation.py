@@ -696,3 +696,46 @@ def _identity(bshape: tuple) -> np.ndarray:
     q = np.zeros(bshape + (4,), _F64)
     q[..., 3] = 1.0
     return q
+
+
+def _warmup(dtype: np.dtype, n: int) -> None:
+    """Call every batch method of Rotation and Slerp once, and the functional entry points
+    behind them (``quatkit warmup`` compiles their kernels; the layer is float64 only, as
+    scipy, so float32 warms only the functional ones that keep float32)."""
+    import quatkit as qk
+
+    from ._slerp import Slerp
+
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(n, 4))
+    if dtype != _F64:
+        q32 = q.astype(dtype)
+        qk.from_mrp(qk.to_mrp(q32))
+        qk.mean(q32)
+        return
+    r = Rotation.from_quat(q)
+    v = rng.normal(size=(n, 3))
+    for inv in (False, True):
+        r.apply(v, inverse=inv)
+        r[0].apply(v, inverse=inv)
+    r[0].apply(v[0])
+    r * r
+    r * r[0]
+    r.inv()
+    r**0.5
+    r.magnitude()
+    r.approx_equal(r)
+    r.mean()
+    r.as_matrix()
+    Rotation.from_matrix(r.as_matrix())
+    Rotation.from_rotvec(r.as_rotvec())
+    Rotation.from_mrp(r.as_mrp())
+    r.as_quat(canonical=True)
+    for seq in ("xyz", "XYZ", "z"):
+        Rotation.from_euler(seq, rng.normal(size=(n, len(seq))))
+    r.as_euler("xyz", suppress_warnings=True)
+    Rotation.from_davenport(np.eye(3), "e", rng.normal(size=(n, 3)))
+    r.as_davenport(np.eye(3), "e", suppress_warnings=True)
+    times = np.arange(n + 1.0)
+    Slerp(times, Rotation.from_quat(rng.normal(size=(n + 1, 4))))(times[:-1] + 0.5)
+    qk.align_vectors(v[:3], v[:3])
