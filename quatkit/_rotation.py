@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -365,9 +366,7 @@ def from_scipy(rotation) -> np.ndarray:
     """
     from scipy.spatial.transform._rotation import Rotation
 
-    from .scipy import Rotation as CompatRotation
-
-    if not isinstance(rotation, (Rotation, CompatRotation)):
+    if not isinstance(rotation, (Rotation, _compat_rotation())):
         raise TypeError(
             f"Expected `rotation` to be a scipy Rotation, got {type(rotation).__name__}."
         )
@@ -385,9 +384,7 @@ def to_scipy(q):
     """
     from scipy.spatial.transform._rotation import Rotation
 
-    from .scipy import Rotation as CompatRotation
-
-    if isinstance(q, CompatRotation):
+    if isinstance(q, _compat_rotation()):
         return q.to_scipy()
     qa = as_quat(q, "q")
     if qa.size:
@@ -399,3 +396,10 @@ def _check_rotations(qa: np.ndarray) -> None:
     n2 = np.einsum("...i,...i->...", qa, qa)
     if not (np.isfinite(n2).all() and (n2 > 0).all()):
         raise_bad_quat(qa, "q")
+
+
+def _compat_rotation() -> tuple:
+    """``(quatkit.scipy.Rotation,)`` once that module is loaded, else ``()``: an object
+    cannot be one before, and ``from_scipy`` need not import it."""
+    mod = sys.modules.get("quatkit.scipy._rotation")
+    return (mod.Rotation,) if mod is not None else ()

@@ -27,7 +27,15 @@ import re
 import warnings
 
 import numpy as np
-from scipy._lib._util import _transition_to_rng, check_random_state
+from scipy._lib._util import check_random_state
+
+try:  # scipy >= 1.15: the `rng` / `random_state` transition of Rotation.random
+    from scipy._lib._util import _transition_to_rng
+except ImportError:  # pragma: no cover - older scipy: `rng` as given
+
+    def _transition_to_rng(old_name, position_num=None):
+        return lambda fn: fn
+
 
 from . import _ops
 
