@@ -21,6 +21,15 @@ import pytest
 scipy = pytest.importorskip("scipy")
 import quatkit.scipy as qs  # noqa: E402
 
+# The failure list is written against this scipy release's test modules.
+SCIPY_SERIES = "1.17."
+if not scipy.__version__.startswith(SCIPY_SERIES):
+    pytest.skip(
+        f"the conformance list is for scipy {SCIPY_SERIES}x, scipy {scipy.__version__} "
+        "is installed",
+        allow_module_level=True,
+    )
+
 HERE = Path(__file__).resolve().parent
 LIST = HERE / "scipy_conformance_failures.txt"
 # test module -> the quatkit class it needs (the module runs once that class exists)
