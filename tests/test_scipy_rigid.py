@@ -90,10 +90,12 @@ def test_copies_and_pickles_are_independent():
 
 def test_scipy_objects_do_not_mix():
     sci, ours = _pair((2,), 5)
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match=r"RigidTransform\.from_scipy"):
         ours * sci
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match=r"RigidTransform\.from_scipy"):
         sci * ours
+    with pytest.raises(TypeError):
+        ours * 2
     with pytest.raises(TypeError, match=r"Expected `rotation` to be a `Rotation`.*from_scipy"):
         RigidTransform.from_rotation(SciRot.identity())
     with pytest.raises(TypeError, match=r"Expected `rotations` to be a `Rotation`"):

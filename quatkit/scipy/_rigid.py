@@ -17,9 +17,10 @@ Differences from scipy, all for unusual input:
 * ``mean`` delegates the rotation part to :meth:`quatkit.scipy.Rotation.mean`.
 
 Objects of this module and of scipy do not mix (as for ``Rotation``): composing with a
-scipy ``RigidTransform`` is a ``TypeError``, and so is a scipy ``Rotation`` given to
-``from_rotation`` or ``from_components``; convert with :meth:`RigidTransform.from_scipy`,
-:meth:`RigidTransform.to_scipy` and ``Rotation.from_scipy``.
+scipy ``RigidTransform`` (either order) is a ``TypeError`` that says how to convert, and
+so is a scipy ``Rotation`` given to ``from_rotation`` or ``from_components``; convert
+with :meth:`RigidTransform.from_scipy`, :meth:`RigidTransform.to_scipy` and
+``Rotation.from_scipy``.
 """
 
 from __future__ import annotations
@@ -60,6 +61,18 @@ def _rotation_quat(rotation) -> np.ndarray:
     raise TypeError(
         f"Expected `rotation` to be a `Rotation` instance, got {type(rotation)}{hint}."
     )
+
+
+def _refuse_scipy(other) -> None:
+    """A clear error for composing with scipy's objects (Python's own would read
+    "unsupported operand type(s) for *: 'RigidTransform' and 'RigidTransform'")."""
+    cls = type(other)
+    if cls.__module__.startswith("scipy.spatial.transform"):
+        raise TypeError(
+            f"Cannot compose a quatkit.scipy RigidTransform with a scipy {cls.__name__}: "
+            "convert it first with quatkit.scipy.RigidTransform.from_scipy(tf) (or the "
+            "quatkit object with .to_scipy())."
+        )
 
 
 def normalize_dual_quaternion(dual_quat) -> np.ndarray:
@@ -401,6 +414,7 @@ class RigidTransform:
         array([2., 0., 0.])
         """
         if not isinstance(other, RigidTransform):
+            _refuse_scipy(other)
             return NotImplemented
         (q1, t1), (q2, t2) = self._parts(), other._parts()
         s1, s2 = q1.shape[:-1] or (1,), q2.shape[:-1] or (1,)
@@ -412,6 +426,10 @@ class RigidTransform:
                 "second object."
             ) from None
         return RigidTransform._from_parts(*_r._compose(q1, t1, q2, t2))
+
+    def __rmul__(self, other):
+        _refuse_scipy(other)
+        return NotImplemented
 
     def __pow__(self, n) -> "RigidTransform":
         """Compose with itself ``n`` times (fractional ``n``: screw interpolation), as
