@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the names as static tools see them; at run time they load on first use
     from .algebra import *  # noqa: F403
+    from .align import *  # noqa: F403
     from .euler import *  # noqa: F403
     from .interpolate import *  # noqa: F403
     from .rotation import *  # noqa: F403
@@ -24,13 +25,15 @@ _EXPORTS = {
     "algebra": (
         "identity", "random", "multiply", "conjugate", "inverse", "norm", "normalize",
         "dot", "exp", "log", "power", "angle", "angle_between", "canonical", "is_unit",
+        "mean", "approx_equal",
     ),
     "rotation": (
         "rotate", "from_axis_angle", "to_axis_angle", "from_rotvec", "to_rotvec",
         "from_matrix", "to_matrix", "from_two_vectors", "from_wxyz", "to_wxyz",
-        "from_scipy", "to_scipy",
+        "from_scipy", "to_scipy", "from_mrp", "to_mrp",
     ),
-    "euler": ("from_euler", "to_euler", "GimbalLockWarning"),
+    "euler": ("from_euler", "to_euler", "GimbalLockWarning", "from_davenport", "to_davenport"),
+    "align": ("align_vectors",),
     "interpolate": (
         "slerp", "nlerp", "squad", "squad_controls", "unflip", "sample_tracks",
         "angular_velocity", "integrate",
@@ -40,8 +43,8 @@ __all__ = [name for names in _EXPORTS.values() for name in names]
 _LAZY = {name: mod for mod, names in _EXPORTS.items() for name in names}
 # the public sub-modules, reachable as attributes (``quatkit.animation.bake``)
 _SUBMODULES = frozenset(
-    ("algebra", "rotation", "euler", "interpolate", "kernels", "pointcloud", "animation",
-     "dask", "bench", "cli")
+    ("algebra", "rotation", "euler", "align", "interpolate", "kernels", "rigid", "scipy",
+     "pointcloud", "animation", "dask", "bench", "cli")
 )  # fmt: skip
 
 

@@ -17,6 +17,9 @@ WARMUP_MODULES = (
     "quatkit.euler",
     "quatkit.interpolate",
     "quatkit.pointcloud",
+    "quatkit.rigid",
+    "quatkit.scipy._spline",
+    "quatkit.scipy._rotation",
 )
 
 OPTIONAL = ("quaternion", "quaternionic", "rowan", "dask", "distributed", "laspy", "matplotlib")

@@ -60,12 +60,12 @@ def run(kernel, n: int, *args, cost: int = 1, parts: int = 2, threads: bool = Tr
     return variant(kernel, n * cost, parts, threads)(*args)
 
 
-def stream(out: np.ndarray, inputs: tuple = ()):
-    """The ``stream`` argument of a kernel that writes the ``(n, ...)`` ``out``: True
-    (non-temporal stores) for a large result placed well apart from its inputs, else
-    None; always None below the threading threshold, so that no serial kernel is ever
-    compiled for streaming."""
-    if out.shape[0] < PARALLEL_THRESHOLD:
+def stream(out: np.ndarray, inputs: tuple = (), n: int | None = None):
+    """The ``stream`` argument of a kernel that writes ``out`` (``n`` elements, by
+    default ``out.shape[0]``): True (non-temporal stores) for a large result placed well
+    apart from its inputs, else None; always None below the threading threshold, so that
+    no serial kernel is ever compiled for streaming."""
+    if (out.shape[0] if n is None else n) < PARALLEL_THRESHOLD:
         return None
     return stream_flag(out.nbytes, out, inputs)
 
@@ -78,23 +78,31 @@ def _full(n: int, arrays) -> bool:
 
 
 def rows(
-    kernel, n: int, inputs: tuple, out: np.ndarray, *extra, cost: int = 1, threads: bool = True
+    kernel,
+    n: int,
+    inputs: tuple,
+    out: np.ndarray,
+    *extra,
+    lead: tuple = (),
+    cost: int = 1,
+    threads: bool = True,
 ):
-    """A row kernel ``kernel(*inputs, out, *extra)`` over ``n`` rows of relative ``cost``
-    (each input ``(n, ...)`` or a single broadcast row). Full C-contiguous batches go to
-    the kernel's flat twin where it has one and its conditions hold."""
+    """A row kernel ``kernel(*lead, *inputs, out, *extra)`` over ``n`` rows of relative
+    ``cost`` (each input ``(n, ...)`` or a single broadcast row; ``lead`` are arguments
+    that are not rows, such as one matrix). Full C-contiguous batches go to the kernel's
+    flat twin where it has one and its conditions hold."""
     twin = kernel.flat
     if twin is not None and threads and n >= twin.min_rows and _full(n, inputs + (out,)):
         fo = out.reshape(-1)
         fi = tuple(a.reshape(-1) for a in inputs)
         if not twin.streams:
-            return variant(twin.kernel, n * cost)(*fi, fo, *extra)
+            return variant(twin.kernel, n * cost)(*lead, *fi, fo, *extra)
         nt = stream_flag(fo.nbytes, fo, fi)
         if nt or not twin.stream_only:
-            return variant(twin.kernel, n * cost)(*fi, fo, *extra, nt)
+            return variant(twin.kernel, n * cost)(*lead, *fi, fo, *extra, nt)
     if threads and n * cost >= PARALLEL_THRESHOLD:
-        return kernel.parallel(*inputs, out, *extra)
-    return kernel.serial(*inputs, out, *extra)
+        return kernel.parallel(*lead, *inputs, out, *extra)
+    return kernel.serial(*lead, *inputs, out, *extra)
 
 
 def scalarize(o: np.ndarray):

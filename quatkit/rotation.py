@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -39,6 +40,8 @@ __all__ = [
     "to_wxyz",
     "from_scipy",
     "to_scipy",
+    "from_mrp",
+    "to_mrp",
 ]
 
 _DEG = math.pi / 180.0
@@ -355,7 +358,8 @@ def to_wxyz(q) -> np.ndarray:
 
 
 def from_scipy(rotation) -> np.ndarray:
-    """Quaternions ``(x, y, z, w)`` of a ``scipy.spatial.transform.Rotation``.
+    """Quaternions ``(x, y, z, w)`` of a ``scipy.spatial.transform.Rotation`` (or of a
+    :class:`quatkit.scipy.Rotation`).
 
     Examples
     --------
@@ -363,9 +367,9 @@ def from_scipy(rotation) -> np.ndarray:
     >>> from_scipy(Rotation.identity())
     array([0., 0., 0., 1.])
     """
-    from scipy.spatial.transform import Rotation
+    from scipy.spatial.transform._rotation import Rotation
 
-    if not isinstance(rotation, Rotation):
+    if not isinstance(rotation, (Rotation, _compat_rotation())):
         raise TypeError(
             f"Expected `rotation` to be a scipy Rotation, got {type(rotation).__name__}."
         )
@@ -373,15 +377,18 @@ def from_scipy(rotation) -> np.ndarray:
 
 
 def to_scipy(q):
-    """A ``scipy.spatial.transform.Rotation`` holding ``q`` (scipy normalises it).
+    """A ``scipy.spatial.transform.Rotation`` holding ``q`` (scipy normalises it); ``q``
+    may also be a :class:`quatkit.scipy.Rotation`.
 
     Examples
     --------
     >>> to_scipy([0.0, 0, 0, 1]).as_rotvec()
     array([0., 0., 0.])
     """
-    from scipy.spatial.transform import Rotation
+    from scipy.spatial.transform._rotation import Rotation
 
+    if isinstance(q, _compat_rotation()):
+        return q.to_scipy()
     qa = as_quat(q, "q")
     if qa.size:
         _check_rotations(qa)
@@ -405,3 +412,52 @@ def _warmup(dtype: np.dtype, n: int) -> None:
     axis, ang = to_axis_angle(q)
     from_axis_angle(axis, ang)
     from_two_vectors(v, v[::-1].copy())
+
+
+def _compat_rotation() -> tuple:
+    """``(quatkit.scipy.Rotation,)`` once that module is loaded, else ``()``: an object
+    cannot be one before, and ``from_scipy`` need not import it."""
+    mod = sys.modules.get("quatkit.scipy._rotation")
+    return (mod.Rotation,) if mod is not None else ()
+
+
+# ---------------------------------------------------------------- modified Rodrigues parameters
+# Modified Rodrigues parameters (MRP): ``p = v / (1 + w)`` for the quaternion sign with
+# ``w ≥ 0``, so ``|p| ≤ 1`` (the shadow set is never returned); as scipy's
+# ``from_mrp`` / ``as_mrp``.
+def from_mrp(mrp) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` from modified Rodrigues parameters ``(..., 3)``:
+    ``q = (2 p, 1 − |p|²) / (1 + |p|²)``.
+
+    Parameters
+    ----------
+    mrp : array_like, shape (..., 3)
+        Finite (NaN and inf are refused); float32 stays float32.
+
+    Examples
+    --------
+    >>> np.round(from_mrp([0.0, 0, 1]), 12)   # |p| = 1: 180°
+    array([0., 0., 1., 0.])
+    """
+    p = as_last(mrp, 3, "mrp")
+    out = np.empty(p.shape[:-1] + (4,), p.dtype)
+    n = out.size // 4
+    if n and run(_k.from_mrp, n, p.reshape(-1, 3), out.reshape(-1, 4)):
+        raise_nonfinite(p, "mrp")
+    return out
+
+
+def to_mrp(q) -> np.ndarray:
+    """Modified Rodrigues parameters ``(..., 3)`` of ``q/‖q‖``, norm ≤ 1.
+
+    Examples
+    --------
+    >>> np.round(to_mrp([0.0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)]), 12)
+    array([0.        , 0.        , 0.41421356])
+    """
+    qa = as_quat(q, "q")
+    out = np.empty(qa.shape[:-1] + (3,), qa.dtype)
+    n = out.size // 3
+    if n and run(_k.to_mrp, n, qa.reshape(-1, 4), out.reshape(-1, 3)):
+        raise_bad_quat(qa, "q")
+    return out

@@ -29,7 +29,7 @@ code, without branches on the data in their fast paths:
     short-range forms for arguments known to lie in ``|r| <= π/2`` and
     ``0 <= z <= tan(π/8)`` (the slerp kernels): no reduction, generic in the precision.
 
-Accuracy is pinned by ``tests/test_mathfn.py`` against ``numpy.longdouble``.
+Accuracy is pinned by ``tests/core/test_mathfn.py`` against ``numpy.longdouble``.
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ def _fma(typingctx, a, b, c):
 #   C2 = (π/2 - C1) rounded to a multiple of 2**-53 (20 bits),
 #   C3 = (π/2 - C1 - C2) rounded to 33 bits,
 #   C4 = (π/2 - C1 - C2 - C3) rounded to double; |π/2 - C1 - C2 - C3 - C4| < 2e-43.
-# tests/test_mathfn.py recomputes them.
+# tests/core/test_mathfn.py recomputes them.
 #
 # Exactness for |x| <= SINCOS_MAX = 2**20, so that |k| <= 667544 < 2**20:
 #   k*C1, k*C2 and k*C3 are exact (at most 53 bits each);
@@ -410,7 +410,7 @@ def atan2_lite_nonneg(a, b):
 
     Written for the vectoriser: the interval flags as 0.0/1.0, ``(p, q)`` as their sums
     and ``atan(c)`` as a sum of exact steps (:data:`_AT_STEPS`), not chains of selects,
-    which LLVM turns into masks and blends (``tests/test_mathfn.py`` checks the bits
+    which LLVM turns into masks and blends (``tests/core/test_mathfn.py`` checks the bits
     against the select form; benchmarks/bench_mathfn.py times both)."""
     r1, r2, r3, r4 = _atan2_breaks(a, b)
     f1 = 1.0 if r1 else 0.0

@@ -12,8 +12,10 @@ from numba import prange
 
 from ._jit import batch, inline, scalar
 from ._layout import quat_row, quat_rows
-from ._mathfn import atan2_lite, atan2_lite_nonneg, sincos_into
+from ._layout import row_step as _step
+from ._mathfn import atan2_into, atan2_lite, atan2_lite_nonneg, sincos, sincos_into
 from ._scalar import qmul
+from ._store import BLOCK
 
 # Elements per block: the transcendental functions run as one vectorised pass over a
 # block's contiguous scratch arrays (sincos_into / _atan2_block), then the block is
@@ -87,7 +89,7 @@ def _atan2_block(y, x, out, nonneg):
     2**-538, and ‖q‖² < inf, so no argument exceeds 2**514. An argument pair below
     2**-900 is then one of (b, a), (d, c) with the other pair above 2**-540: the middle
     angle is within 2**-359 of 0 or π, the element is at gimbal lock, and the angle of
-    the tiny pair is not used (tests/test_scipy_parity.py checks such quaternions).
+    the tiny pair is not used (tests/core/test_scipy_parity.py checks such quaternions).
     Invalid quaternions raise before their angles are seen."""
     for i in range(out.shape[0] - nonneg):
         out[i] = atan2_lite(y[i], x[i])
@@ -205,3 +207,127 @@ def to_euler(q, i0, j0, k0, extrinsic, scale, out, gimbal):
             out[3 * lo : 3 * hi], gimbal[lo:hi],
         )  # fmt: skip
     return bad, locked
+
+
+# ---------------------------------------------------------------- Davenport angles
+# Davenport angles: rotations about three arbitrary axes, consecutive ones orthogonal
+# (Davenport, "Rotations about nonorthogonal axes", AIAA J. 11, 1973; the inverse as in
+# Bernardes & Viollet, "Quaternion to Euler angles conversion: a direct, general and
+# computationally efficient method", PLoS ONE 17(11), 2022, the method scipy uses).
+_EPS = 1e-7  # gimbal-lock threshold on the middle angle, as scipy
+
+
+@batch
+def from_davenport(axes, angles, extrinsic, scale, out):
+    """``out[n]`` = the rotations about ``axes[n, j]`` (unit) by ``scale · angles[n, j]``,
+    composed in order (extrinsic: each about the fixed frame). ``axes`` may be a batch of
+    one (broadcast). Returns the count of non-finite angles."""
+    sa = _step(axes)
+    k = angles.shape[1]
+    bad = 0
+    for n in prange(out.shape[0]):
+        m = n * sa
+        q = (0.0, 0.0, 0.0, 1.0)
+        for j in range(k):
+            a = scale * angles[n, j]
+            if not a - a == 0.0:
+                bad += 1
+            sh, ch = sincos(0.5 * a)
+            qi = (sh * axes[m, j, 0], sh * axes[m, j, 1], sh * axes[m, j, 2], ch)
+            q = qmul(qi, q) if extrinsic else qmul(q, qi)
+        out[n, 0] = q[0]
+        out[n, 1] = q[1]
+        out[n, 2] = q[2]
+        out[n, 3] = q[3]
+    return bad
+
+
+@inline
+def _wrap_any(a):
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@inline
+def _wrap_fast(a):
+    """``_wrap_any(a)`` with the same bits, without the modulo for ``a`` in range (the modulo
+    of a value in ``[0, 2π)`` is that value)."""
+    y = a + math.pi
+    if y >= 0.0 and y < 2.0 * math.pi:
+        return y - math.pi
+    return _wrap_any(a)
+
+
+@scalar
+def _davenport_block(q, pre, sa, extrinsic, scale, out, lo, mm):
+    """Elements ``lo .. lo + mm`` of :func:`to_davenport`; returns the gimbal count."""
+    av = np.empty(mm)
+    bv = np.empty(mm)
+    cv = np.empty(mm)
+    dv = np.empty(mm)
+    h1 = np.empty(mm)
+    h2 = np.empty(mm)
+    for i in range(mm):
+        n = lo + i
+        m = n * sa
+        t = qmul((pre[m, 10], pre[m, 11], pre[m, 12], pre[m, 13]),
+                 (q[n, 0], q[n, 1], q[n, 2], q[n, 3]))  # fmt: skip
+        a = t[3]
+        b = t[0] * pre[m, 0] + t[1] * pre[m, 1] + t[2] * pre[m, 2]
+        c = t[0] * pre[m, 3] + t[1] * pre[m, 4] + t[2] * pre[m, 5]
+        d = t[0] * pre[m, 6] + t[1] * pre[m, 7] + t[2] * pre[m, 8]
+        av[i] = a
+        bv[i] = b
+        cv[i] = c
+        dv[i] = d
+        h1[i] = math.sqrt(c * c + d * d)
+        h2[i] = math.sqrt(a * a + b * b)
+    hs = np.empty(mm)
+    hd = np.empty(mm)
+    md = np.empty(mm)
+    atan2_into(bv, av, hs)
+    atan2_into(dv, cv, hd)
+    atan2_into(h1, h2, md)
+    nl = 0
+    for i in range(mm):
+        n = lo + i
+        m = n * sa
+        half_sum = hs[i]
+        half_diff = hd[i]
+        mid = 2.0 * md[i]
+        case1 = abs(mid) <= _EPS
+        case2 = abs(mid - math.pi) <= _EPS
+        # scipy's _get_angles for an asymmetric sequence
+        r0 = 2.0 * half_sum if case1 else 2.0 * half_diff * (-1.0 if extrinsic else 1.0)
+        r2 = 0.0
+        if case1 or case2:
+            nl += 1
+        elif extrinsic:
+            r0 = half_sum - half_diff
+            r2 = half_sum + half_diff
+        else:
+            r0 = half_sum + half_diff
+            r2 = half_sum - half_diff
+        r1 = _wrap_fast(mid - pre[m, 9])
+        out[n, 0] = scale * _wrap_fast(r0)
+        out[n, 1] = scale * (-r1 if pre[m, 14] != 0.0 else r1)
+        out[n, 2] = scale * _wrap_fast(r2)
+    return nl
+
+
+@batch
+def to_davenport(q, pre, extrinsic, scale, out):
+    """Angles ``(..., 3)`` of unit ``q``; ``pre[m]`` holds what depends on the axes only
+    (:func:`quatkit.euler.axes_terms`: the first axis n1, the middle one n2, c =
+    n1 × n2, λ, the quaternion of λ about n2, the flip flag; in the order the extrinsic
+    or intrinsic formula takes them), a batch of one broadcasts. By blocks, so that the
+    three arc tangent passes vectorise. Returns the count of gimbal-locked elements
+    (middle angle within 1e-7 of 0 or π, third angle set to zero)."""
+    sa = _step(pre)
+    total = out.shape[0]
+    locked = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        locked += _davenport_block(
+            q, pre, sa, extrinsic, scale, out, lo, min(total, lo + BLOCK) - lo
+        )
+    return locked

@@ -22,13 +22,14 @@ from .spec import SEQ, Impl, Op, same
 
 __all__ = ["LIBS", "MODULES", "Impl", "Op", "registry", "available", "core_ops"]
 
-LIBS = ("quatkit", "scipy", "numpy-quaternion", "quaternionic", "rowan")
+LIBS = ("quatkit", "scipy", "numpy-quaternion", "quaternionic", "rowan", "quatkit.scipy")
 MODULES = {
     "quatkit": "quatkit",
     "scipy": "scipy",
     "numpy-quaternion": "quaternion",
     "quaternionic": "quaternionic",
     "rowan": "rowan",
+    "quatkit.scipy": "scipy",  # the compatible layer needs scipy
 }
 REFERENCE = "scipy"
 
@@ -184,6 +185,9 @@ def registry(libs=LIBS) -> tuple[dict[str, Op], list[str]]:
     from . import peers
 
     tables.update(peers.TABLES)
+    from . import compat
+
+    tables["quatkit.scipy"] = compat.impls
     for lib in LIBS:
         if lib not in libs and lib != REFERENCE:
             continue
