@@ -101,8 +101,9 @@ def write_bvh(path, clip: Clip, fps=None) -> None:
     joints = _skeleton(clip)
     nframes = clip.shared_times().size
     cols = []
+    by_name = {t.name: t for t in clip.tracks}
     for j in joints:
-        tr = next((t for t in clip.tracks if t.name == j.name), None)
+        tr = by_name.get(j.name)
         tp = clip.translation(j.name)
         rot = [c for c in j.channels if c.endswith("rotation")]
         ang = None
@@ -134,26 +135,36 @@ def _write_joints(f, joints: list) -> None:
         return " ".join(f"{x:.10g}" for x in v)
 
     depth = []
+    last: dict[int, int] = {}  # depth -> the last joint written at it (the open one)
     for i, j in enumerate(joints):
         depth.append(0 if j.parent < 0 else depth[j.parent] + 1)
         # close the joints that are not ancestors of this one
         if i:
             for d in range(depth[i - 1], depth[i] - 1, -1):
-                _close(f, joints, i, d, depth)
-        pad = "  " * depth[i]
+                _close(f, joints, i, d, last[d])
+        last[depth[i]] = i
+        pad = _pad(depth[i])
         kind = "ROOT" if j.parent < 0 else "JOINT"
         f.write(f"{pad}{kind} {j.name}\n{pad}{{\n{pad}  OFFSET {fmt(j.offset)}\n")
         f.write(f"{pad}  CHANNELS {' '.join([str(len(j.channels)), *j.channels])}\n")
     for d in range(depth[-1], -1, -1):
-        _close(f, joints, len(joints), d, depth)
+        _close(f, joints, len(joints), d, last[d])
 
 
-def _close(f, joints: list, upto: int, d: int, depth: list) -> None:
-    """Close the open joint at depth ``d`` (the last joint before ``upto`` at that depth),
-    writing an End Site for it when it has one or no children."""
-    k = max(i for i in range(upto) if depth[i] == d)
+# Indentation stops growing past this depth: whitespace means nothing in BVH, and a deep
+# chain of joints would otherwise make the output grow with the square of the depth.
+MAX_INDENT = 32
+
+
+def _pad(d: int) -> str:
+    return "  " * min(d, MAX_INDENT)
+
+
+def _close(f, joints: list, upto: int, d: int, k: int) -> None:
+    """Close the open joint ``k`` at depth ``d`` (the last joint before ``upto`` at that
+    depth), writing an End Site for it when it has one or no children."""
     j = joints[k]
-    pad = "  " * d
+    pad = _pad(d)
     leaf = k == upto - 1
     if j.end_site is not None or leaf:
         end = j.end_site if j.end_site is not None else (0.0, 0.0, 0.0)

@@ -173,8 +173,10 @@ def _glb_json(rng, data: bytes):
 def deep_nesting(rng, data: bytes, path: str):
     n = int(rng.choice([1000, 5000, 100000]))
     if path.endswith(".bvh"):
+        n = min(n, 20000)  # a valid file: 20 000 joints bake in about 6 s, linear in depth
         body = b"HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"
-        body += b"JOINT j\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n" * n
+        body += b"".join(b"JOINT j%d\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation "
+                         b"Yrotation\n" % i for i in range(n))  # fmt: skip
         body += b"End Site\n{\nOFFSET 0 1 0\n}\n" + b"}\n" * (n + 1)
         body += b"MOTION\nFrames: 1\nFrame Time: 0.1\n" + b"0 " * (3 * n + 3) + b"\n"
         return body, False
