@@ -294,6 +294,8 @@ def test_ply_ascii_left_over_and_list_count_range(tmp_path):
     long_face = ("300 " + " ".join(["0"] * 300) + "\n").encode()
     _refused(_ply(tmp_path / "b.ply", VERT + face, b"0 0 0\n1 1 1\n" + long_face, "ascii"),
              r"line 12: malformed row for element 'face'", "o.ply")
+    _refused(_ply(tmp_path / "c.ply", VERT, b"0 0 0\n1 1e305 1\n", "ascii"),
+             r"line 9: 1e305 is out of range for float \(vertex\.y\)", "o.ply")
     p = tmp_path / "ok.ply"
     make_sample(p, n=5, encoding="ascii")
     p.write_bytes(p.read_bytes() + b"\n \n")  # trailing blank space is fine

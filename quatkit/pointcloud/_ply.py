@@ -162,8 +162,9 @@ def _convert(path, elem, prop_name, code, toks, rows):
     arr = np.asarray(toks, dtype=np.str_)
     try:
         if t.kind == "f":
-            return arr.astype(np.float64).astype(t)
-        v = arr.astype(np.int64)
+            v = arr.astype(np.float64)
+        else:
+            v = arr.astype(np.int64)
     except (ValueError, OverflowError):
         for i, tok in enumerate(toks):
             try:
@@ -176,6 +177,17 @@ def _convert(path, elem, prop_name, code, toks, rows):
         raise ValueError(
             f"{path!r}: a value of {elem.name}.{prop_name} is out of range for {TYPES_INV[code]}."
         ) from None
+    if t.kind == "f":
+        with np.errstate(over="ignore"):
+            out = v.astype(t)
+        big = np.isfinite(v) & ~np.isfinite(out)  # e.g. 1e305 as a float: refused, not inf
+        if big.any():
+            i = int(np.argmax(big))
+            raise ValueError(
+                f"{path!r} line {rows[i][0]}: {toks[i]} is out of range for "
+                f"{TYPES_INV[code]} ({elem.name}.{prop_name})."
+            )
+        return out
     info = np.iinfo(t)
     bad = (v < info.min) | (v > info.max)
     if bad.any():
