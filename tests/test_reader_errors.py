@@ -345,6 +345,12 @@ def test_las_header_against_the_bytes(tmp_path, offset, fmt, value, pattern):
     _refused(p, pattern, "o.las")
 
 
+def test_las_version_laspy_cannot_write(tmp_path):
+    p = _las(tmp_path / "a.las")
+    _patch(p, 25, "<B", 0)  # LAS 1.0: laspy reads it, but cannot write it
+    _refused(p, r"cannot write a LAS 1\.0 file like it \(FileVersionNotSupported", "o.las")
+
+
 def test_las_left_over_bytes_and_not_las(tmp_path):
     p = _las(tmp_path / "a.las")
     p.write_bytes(p.read_bytes() + b"\0" * 34)

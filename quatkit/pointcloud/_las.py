@@ -214,7 +214,13 @@ class LasSink(Sink):
         self.in_lo, self.in_hi = lo, hi
         self.offsets, self.scales = scaling(moved.min(axis=0), moved.max(axis=0), h.scales)
         h.offsets, h.scales = self.offsets, self.scales
-        self._w = laspy.open(path, mode="w", header=h, do_compress=laz)
+        try:
+            self._w = laspy.open(path, mode="w", header=h, do_compress=laz)
+        except laspy.errors.LaspyException as exc:  # e.g. LAS 1.0, which laspy reads only
+            raise ValueError(
+                f"{src.path!r}: cannot write a LAS {h.version} file like it "
+                f"({type(exc).__name__}: {exc})."
+            ) from None
         self._laspy = laspy
 
     def targets(self, block: Block):
