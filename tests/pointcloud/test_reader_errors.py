@@ -161,6 +161,8 @@ def test_ply_ascii_left_over_and_list_count_range(tmp_path):
     long_face = ("300 " + " ".join(["0"] * 300) + "\n").encode()
     _refused(_ply(tmp_path / "b.ply", VERT + face, b"0 0 0\n1 1 1\n" + long_face, "ascii"),
              r"line 12: malformed row for element 'face'", "o.ply")
+    _refused(_ply(tmp_path / "c.ply", VERT, b"0 0 0\n1 1e305 1\n", "ascii"),
+             r"line 9: 1e305 is out of range for float \(vertex\.y\)", "o.ply")
     p = tmp_path / "ok.ply"
     make_sample(p, n=5, encoding="ascii")
     p.write_bytes(p.read_bytes() + b"\n \n")  # trailing blank space is fine
@@ -208,6 +210,12 @@ def test_las_header_against_the_bytes(tmp_path, offset, fmt, value, pattern):
     p = _las(tmp_path / "a.las")
     _patch(p, offset, fmt, value)
     _refused(p, pattern, "o.las")
+
+
+def test_las_version_laspy_cannot_write(tmp_path):
+    p = _las(tmp_path / "a.las")
+    _patch(p, 25, "<B", 0)  # LAS 1.0: laspy reads it, but cannot write it
+    _refused(p, r"cannot write a LAS 1\.0 file like it \(FileVersionNotSupported", "o.las")
 
 
 def test_las_left_over_bytes_and_not_las(tmp_path):
