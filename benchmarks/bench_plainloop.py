@@ -1,0 +1,240 @@
+"""quatkit against the plain numba loop a user would write (``benchmarks/plainloop.py``).
+
+Prints, for every memory-bound op, at N = 10**3 .. 10**7, float64 and float32:
+quatkit's median time, the plain loop's, their ratio (medians of alternating calls in
+this one process), and quatkit's multiple of the memory-bandwidth bound (bytes read and
+written / copy bandwidth, measured first in the same run by
+:func:`quatkit.bench.bandwidth.measure_bandwidth`); then float32 ÷ float64 at 10**7,
+``rotate`` with one quaternion against scipy's ``Rotation.apply``, and the mixed
+workload (``Rotation.apply``, multi-threaded OpenBLAS, right before quatkit's threaded
+``rotate``).
+
+Run: ``python benchmarks/bench_plainloop.py [--quick]`` (self-contained; ``--quick``
+takes fewer rounds). As pytest-benchmark cases:
+``pytest benchmarks/bench_plainloop.py --benchmark-enable -p no:randomly``.
+
+OPENBLAS_THREAD_TIMEOUT is left as the user has it: the mixed case is about the default.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import plainloop as pl  # noqa: E402
+
+import quatkit as qk  # noqa: E402
+from quatkit.bench import data  # noqa: E402
+from quatkit.bench.bandwidth import measure_bandwidth  # noqa: E402
+
+SIZES = [10**3, 10**4, 10**5, 10**6, 10**7]
+
+
+def _inputs(op: str, n: int, dt):
+    if op == "rotate":
+        return data.quats(n, dt), data.vectors(n, dt)
+    if op == "rotate_one":
+        return data.quats(1, dt)[0], data.vectors(n, dt)
+    if op == "multiply":
+        return data.quats(n, dt), data.quats(n, dt, salt=1)
+    if op in ("slerp", "nlerp"):
+        return data.slerp_args(n, dt)
+    return (data.quats(n, dt),)
+
+
+# op -> (quatkit call, plain loop, elements read + written per element)
+OPS = {
+    "rotate": (qk.rotate, pl.rotate_paired, 4 + 3 + 3),
+    "rotate_one": (qk.rotate, pl.rotate_one, 3 + 3),
+    "multiply": (qk.multiply, pl.multiply, 4 + 4 + 4),
+    "normalize": (qk.normalize, pl.normalize, 4 + 4),
+    "conjugate": (qk.conjugate, pl.conjugate, 4 + 4),
+    "inverse": (qk.inverse, pl.inverse, 4 + 4),
+    "slerp": (qk.slerp, pl.slerp, 4 + 4 + 1 + 4),
+    "nlerp": (qk.nlerp, pl.nlerp, 4 + 4 + 1 + 4),
+}
+
+
+def _sample(fn, args, number: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(number):
+        fn(*args)
+    return (time.perf_counter() - t0) / number
+
+
+def alternate(fns, args, rounds: int, target: float = 2e-3):
+    """Median per-call time of each of ``fns`` on ``args``, calls alternating."""
+    for f in fns:
+        f(*args)  # compile / load, first touch
+    probe = max(min(_sample(f, args, 1) for f in fns), 1e-7)
+    number = max(1, min(10_000, int(target / probe)))
+    times = [[] for _ in fns]
+    for r in range(rounds):
+        order = range(len(fns)) if r % 2 == 0 else reversed(range(len(fns)))
+        for k in order:
+            times[k].append(_sample(fns[k], args, number))
+    return [statistics.median(t) for t in times]
+
+
+def check(op: str, n: int = 1000):
+    """The two implementations agree (so the comparison is of equal work)."""
+    qkf, plf, _ = OPS[op]
+    args = _inputs(op, n, np.float64)
+    a, b = qkf(*args), plf(*args)
+    if op in ("slerp", "nlerp"):
+        a, b = a * np.sign(a[:, 3:]), b * np.sign(b[:, 3:])
+    err = float(np.max(np.abs(a - b)))
+    if not err < 1e-9:
+        raise AssertionError(f"{op}: quatkit and the plain loop differ by {err}")
+
+
+def header(bw) -> None:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    import numba
+
+    print(f"CPU: {cpu}; numba threads: {numba.get_num_threads()}; "
+          f"load average: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")  # fmt: skip
+    print(f"bandwidth (numba copy / triad, median): {bw.copy / 1e9:.1f} / "
+          f"{bw.triad / 1e9:.1f} GB/s; bound = bytes / {bw.best / 1e9:.1f} GB/s")  # fmt: skip
+
+
+def plain_table(bw, rounds: int, sizes, ops) -> dict:
+    res = {}
+    print("\nquatkit ÷ plain numba prange loop (median of alternating calls)")
+    print(f"{'op':<11}{'dtype':<8}{'N':>9}{'quatkit':>11}{'loop':>11}{'ratio':>7}"
+          f"{'bound':>10}{'x bound':>8}")  # fmt: skip
+    for op in ops:
+        qkf, plf, elems = OPS[op]
+        for dt in (np.float64, np.float32):
+            for n in sizes:
+                args = _inputs(op, n, dt)
+                tq, tl = alternate([qkf, plf], args, rounds)
+                bound = n * elems * np.dtype(dt).itemsize / bw.best
+                res[(op, np.dtype(dt).name, n)] = (tq, tl)
+                print(f"{op:<11}{np.dtype(dt).name:<8}{n:>9}{tq * 1e3:>9.3f}ms"
+                      f"{tl * 1e3:>9.3f}ms{tq / tl:>7.2f}{bound * 1e3:>8.3f}ms"
+                      f"{tq / bound:>8.2f}")  # fmt: skip
+                del args
+    worst = max(res.items(), key=lambda kv: kv[1][0] / kv[1][1])
+    print(f"worst ratio: {worst[1][0] / worst[1][1]:.2f} ({worst[0][0]} {worst[0][1]} "
+          f"N={worst[0][2]}); rows behind the loop (ratio > 1.00): "
+          f"{sum(1 for v in res.values() if v[0] > v[1])} of {len(res)}")  # fmt: skip
+    return res
+
+
+def f32_table(res, n: int) -> None:
+    print(f"\nfloat32 speed-up over float64 at N={n} (target ≥ 1.6; quatkit medians above)")
+    for op in OPS:
+        if (op, "float64", n) in res:
+            t64 = res[(op, "float64", n)][0]
+            t32 = res[(op, "float32", n)][0]
+            print(f"{op:<11}{t64 / t32:>6.2f}  (loop: "
+                  f"{res[(op, 'float64', n)][1] / res[(op, 'float32', n)][1]:.2f})")  # fmt: skip
+
+
+def scipy_row(bw, rounds: int, n: int) -> None:
+    from scipy.spatial.transform import Rotation
+
+    q, v = _inputs("rotate_one", n, np.float64)
+    r = Rotation.from_quat(q)
+    tq, ts, tl = alternate([qk.rotate, lambda q_, v_: r.apply(v_), pl.rotate_one], (q, v), rounds)
+    bound = n * 6 * 8 / bw.best
+    print(f"\nrotate, one quaternion, N={n} float64: quatkit {tq * 1e3:.3f} ms, "
+          f"scipy apply {ts * 1e3:.3f} ms, plain loop {tl * 1e3:.3f} ms, "
+          f"bound {bound * 1e3:.3f} ms")  # fmt: skip
+    print(f"  quatkit ÷ scipy {tq / ts:.2f} (target < 1), quatkit ÷ bound {tq / bound:.2f} "
+          f"(target ≤ 1.3), scipy ÷ bound {ts / bound:.2f}")  # fmt: skip
+
+
+def mixed_row(rounds: int, n: int) -> None:
+    """``Rotation.apply`` then quatkit's ``rotate`` (one quaternion), in turn, against
+    ``rotate`` in turn with a pause (idle BLAS threads asleep)."""
+    from scipy.spatial.transform import Rotation
+
+    q, v = _inputs("rotate_one", n, np.float64)
+    r = Rotation.from_quat(q)
+    r.apply(v)
+    qk.rotate(q, v)
+    after, alone, blas = [], [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        r.apply(v)
+        t1 = time.perf_counter()
+        qk.rotate(q, v)
+        t2 = time.perf_counter()
+        blas.append(t1 - t0)
+        after.append(t2 - t1)
+        time.sleep(0.05)  # OpenBLAS threads stop spinning and sleep
+        t0 = time.perf_counter()
+        qk.rotate(q, v)
+        alone.append(time.perf_counter() - t0)
+    a, b, s = (statistics.median(x) for x in (after, alone, blas))
+    env = os.environ.get("OPENBLAS_THREAD_TIMEOUT", "unset")
+    print(f"\nmixed workload, N={n} float64 (OPENBLAS_THREAD_TIMEOUT {env}): scipy apply "
+          f"{s * 1e3:.3f} ms, then quatkit rotate {a * 1e3:.3f} ms; rotate after a pause "
+          f"{b * 1e3:.3f} ms; after ÷ alone {a / b:.2f} (target ≈ 1)")  # fmt: skip
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer rounds (about 2 min)")
+    ap.add_argument("--ops", default=",".join(OPS), help="comma-separated subset")
+    ap.add_argument("--sizes", default=",".join(str(s) for s in SIZES))
+    args = ap.parse_args(argv)
+    rounds = 5 if args.quick else 15
+    ops = [o for o in args.ops.split(",") if o]
+    sizes = [int(float(s)) for s in args.sizes.split(",") if s]
+    for op in ops:
+        check(op)
+    bw = measure_bandwidth(mib=256 if not args.quick else 128, repeat=5)
+    header(bw)
+    mixed_row(rounds * 2, 10**6)  # first: before the table leaves BLAS threads asleep
+    res = plain_table(bw, rounds, sizes, ops)
+    if max(sizes) >= 10**6:
+        f32_table(res, max(sizes))
+    scipy_row(bw, rounds * 2, 10**6)
+    bw2 = measure_bandwidth(mib=128, repeat=3)
+    print(f"\nbandwidth again at the end: {bw2.best / 1e9:.1f} GB/s")
+    return 0
+
+
+# pytest-benchmark cases: quatkit and the plain loop at N = 10**6, both dtypes
+try:
+    import pytest
+except ImportError:  # pragma: no cover
+    pytest = None
+
+if pytest is not None:
+
+    @pytest.mark.parametrize("impl", ["quatkit", "loop"])
+    @pytest.mark.parametrize("dt", ["float64", "float32"])
+    @pytest.mark.parametrize("op", list(OPS))
+    @pytest.mark.parametrize("n", [10**3, 10**6])
+    def test_plainloop(benchmark, op, dt, impl, n):
+        qkf, plf, _ = OPS[op]
+        args = _inputs(op, n, np.dtype(dt))
+        fn = qkf if impl == "quatkit" else plf
+        fn(*args)
+        benchmark.group = f"{op} {dt} N={n}"
+        benchmark(fn, *args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
