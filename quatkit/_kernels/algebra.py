@@ -81,7 +81,12 @@ def multiply_pairs(af, bf, of, stream):
     return bad
 
 
-flat_twin(multiply, multiply_pairs, stream_only=True)
+# Flat from 64 rows on, with plain stores too: serial in cache on an Intel Xeon (AVX-512)
+# 1000 rows 4.2 vs 7.7 us, 4096 rows 34 vs 55 us; on the AMD EPYC (AVX2) of
+# benchmarks/TUNING.md the flat form with plain stores was as fast as the 2-D kernel at
+# 1e6 (4.5-4.9 ms both), so it loses nowhere measured. Below 64 rows the three reshapes
+# cost more than the vector loop saves (16 rows 0.42 vs 0.34 us).
+flat_twin(multiply, multiply_pairs, min_rows=64)
 
 
 @batch

@@ -73,7 +73,9 @@ def rotate_pairs(qf, vf, of, sign, stream):
     return bad
 
 
-flat_twin(rotate_paired, rotate_pairs)
+# From 64 rows (not only from the threaded size): serial in cache on an Intel Xeon the
+# flat form took 3.6 vs 6.1 us at 1000 rows, 1.5 vs 2.8 us at 256, 0.44 vs 0.37 at 16.
+flat_twin(rotate_paired, rotate_pairs, min_rows=64)
 
 
 @batch

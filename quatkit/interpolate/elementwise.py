@@ -10,6 +10,7 @@ import numpy as np
 from .._dispatch import rows, run
 from .._kernels.interpolate import elementwise as _k
 from .._validate import (
+    F32,
     F64,
     as_float,
     as_quat,
@@ -44,6 +45,9 @@ def spread(a: np.ndarray, bshape: tuple, dt: np.dtype, core: int) -> np.ndarray:
 
 
 def _lerp(op: int, q0, q1, t, out, need: str) -> np.ndarray:
+    o = _lerp_fast(op, q0, q1, t, need) if out is None else None
+    if o is not None:
+        return o
     a = as_quat(q0, "q0")
     b = as_quat(q1, "q1")
     tt = as_float(t, "t")
@@ -63,6 +67,28 @@ def _lerp(op: int, q0, q1, t, out, need: str) -> np.ndarray:
     if bad:
         raise_first_bad(((a, "q0", 4), (b, "q1", 4), (tt, "t", 0)), need)
     return finish_out(o, fo, target)
+
+
+def _lerp_fast(op: int, q0, q1, t, need: str):
+    """The common call without broadcasting: C-contiguous ``(n, 4)``, ``(n, 4)`` and
+    ``(n,)`` ndarrays of one float dtype; None for anything else. The general path costs
+    ~35 us a call in NumPy broadcasting helpers (three ``broadcast_to``), more than the
+    kernel itself up to ~10**3 elements."""
+    if type(q0) is not np.ndarray or type(q1) is not np.ndarray or type(t) is not np.ndarray:
+        return None
+    dt = q0.dtype
+    if (dt is not F64 and dt is not F32) or q1.dtype is not dt or t.dtype is not dt:
+        return None
+    s = q0.shape
+    if len(s) != 2 or s[1] != 4 or q1.shape != s or t.shape != s[:1]:
+        return None
+    if not (q0.flags.c_contiguous and q1.flags.c_contiguous and t.flags.c_contiguous):
+        return None
+    n = s[0]
+    o = np.empty((n, 4), dt)
+    if n and rows(_k.lerp_strided, n, (q0, q1, t), o, op, cost=COST_SLERP):
+        raise_first_bad(((q0, "q0", 4), (q1, "q1", 4), (t, "t", 0)), need)
+    return o
 
 
 def slerp(q0, q1, t, out: np.ndarray | None = None) -> np.ndarray:
