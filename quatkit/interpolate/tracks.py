@@ -219,6 +219,17 @@ def sample_tracks(
         return (q, w) if velocity else q
     _check_times(t, off)
     n = k.shape[0]
+    if not velocity and ns and not (codes == _k.SQUAD).any():
+        # no squad track, no velocity: straight from the keys (same bits, no passes
+        # over every key first)
+        badk, bad, outside = run(_k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY)
+        if badk:
+            _raise_bad_keys(k, off)
+        if bad:
+            raise_nonfinite(a, "at", core=0)
+        if outside and extrapolate == "error":
+            _raise_outside(a, t, off)
+        return q
     kq = np.empty((n, 4), dt)
     ctrl = np.empty((n, 4), dt)
     seg = np.zeros((n, 6), dt)

@@ -19,14 +19,18 @@ from .._layout import put4, row4
 from ._deriv import nlerp_d, rates, slerp_d
 from ._slerp import (
     combine,
+    nlerp_call,
+    nlerp_fast,
     pair_angle,
     prep_pair,
+    slerp_call,
+    slerp_fast,
     slerp_unit,
     slerp_weights,
     unit_or_scaled,
     unit_tol,
 )
-from .elementwise import control, segment_log, unit64
+from .elementwise import _nlerp_flat, _slerp_flat, control, segment_log, unit64
 
 SLERP = 0
 NLERP = 1
@@ -337,3 +341,151 @@ def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
         bad += b
         outside += x
     return bad, outside
+
+
+# Tracks that need no precomputed data (slerp, nlerp and step tracks, no velocity) are
+# sampled straight from the keys: each sample's key pair goes through the element-wise
+# kernels' arithmetic (``slerp_fast`` / ``nlerp_fast``), so a sample equals the
+# element-wise ``slerp(keys[i], keys[i+1], u)`` bit for bit, a sample at a key time is
+# that key exactly, and the result agrees with the two-pass form (:func:`prepare`,
+# :func:`sample`, still used for squad and for velocities) to rounding. This skips the
+# passes over every key (normalised keys, angles and control points written, then read
+# back), which cost more than the sampling when keys are about as many as samples, and
+# the per-run call of the two-step form (one call per sample when each segment holds one
+# sample). Sorted sample times walk the keys (:func:`_locate`).
+
+
+@serial
+def _direct_eval(keys, idx, us, of, code):
+    """Slerp (code 0) or nlerp of keys ``idx[j]`` and ``idx[j] + 1`` at ``us[j]`` into
+    row ``j`` of the flat ``of``: the key pairs are copied out (a short scalar loop),
+    then the element-wise kernel's vectorised loop runs on them (a loop over gathered
+    rows does not vectorise)."""
+    m = us.shape[0]
+    af = np.empty(4 * m, keys.dtype)
+    bf = np.empty(4 * m, keys.dtype)
+    for j in range(m):
+        i = idx[j]
+        for c in range(4):
+            af[4 * j + c] = keys[i, c]
+            bf[4 * j + c] = keys[i + 1, c]
+    if code == SLERP:
+        _slerp_flat(af, bf, us, of)
+    else:
+        _nlerp_flat(af, bf, us, of)
+
+
+@serial
+def _walk(times, o, nk, xs, ks):
+    """``ks[j]`` = index of the last key time ``≤ xs[j]`` in ``times[o:o+nk]`` (-1
+    before the first) for sorted ``xs``: one search for the first sample, then a merge
+    of the samples with the key times (each step passes a key or places a sample), so
+    a sample costs O(1) steps whatever the key spacing, never a search."""
+    m = xs.shape[0]
+    k = _locate(times, o, nk, xs[0], -1)
+    j = 0
+    last = nk - 1
+    while j < m:
+        kn = min(k + 1, last)
+        adv = (k < last) & (times[o + kn] <= xs[j])
+        ks[j] = k
+        k += 1 if adv else 0
+        j += 0 if adv else 1
+
+
+@serial
+def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
+    """Samples ``j0:j1`` of track ``tr`` (slerp, nlerp or step): each sample located
+    (walking the keys when the times are sorted), then every sample evaluated by
+    :func:`_direct_eval` (held ones on a valid dummy pair), then the held ones written."""
+    o = offsets[tr]
+    nk = offsets[tr + 1] - o
+    row = 0 if at.shape[0] == 1 else tr
+    code = codes[tr]
+    first = times[o]
+    final = times[o + nk - 1]
+    m = j1 - j0
+    last_pair = keys.shape[0] - 2  # a pair that exists (when there are two keys)
+    xs = np.empty(m, times.dtype)
+    ks = np.empty(m, np.int64)
+    idx = np.empty(m, np.int64)
+    us = np.empty(m, keys.dtype)
+    of = out[tr].reshape(-1)[4 * j0 : 4 * j1]
+    bad = 0
+    outside = 0
+    ordered = True
+    prev = -math.inf
+    for j in range(m):
+        x = at[row, j0 + j]
+        fin = x - x == 0.0
+        bad += 0 if fin else 1
+        x = x if fin else first
+        outside += 1 if (x < first or x > final) else 0
+        ordered = ordered and x >= prev
+        prev = x
+        xs[j] = x
+    if ordered:
+        _walk(times, o, nk, xs, ks)
+    else:
+        k = -1
+        for j in range(m):
+            k = _locate(times, o, nk, xs[j], k)
+            ks[j] = k
+    live = 0
+    for j in range(m):
+        k = ks[j]
+        i = o + max(k, 0)
+        held = k < 0 or k == nk - 1 or code == STEP
+        idx[j] = min(i, last_pair) if held else i
+        us[j] = 0.0 if held else (xs[j] - times[i]) / (times[i + 1] - times[i])
+        live += 0 if held else 1
+    if live and code != STEP:
+        _direct_eval(keys, idx, us, of, code)
+    if live < m:
+        for j in range(m):
+            k = ks[j]
+            if k < 0 or k == nk - 1 or code == STEP:
+                a, _ = _unit_row(keys, o + max(k, 0))
+                of[4 * j] = a[0]
+                of[4 * j + 1] = a[1]
+                of[4 * j + 2] = a[2]
+                of[4 * j + 3] = a[3]
+    return bad, outside
+
+
+@serial
+def _bad_keys(keys, lo, hi):
+    bad = 0
+    for i in range(lo, hi):
+        x, y, z, w = keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]
+        n2 = x * x + y * y + z * z + w * w
+        bad += 0 if (n2 > 0.0 and n2 < math.inf) else 1
+    return bad
+
+
+@batch
+def sample_direct(keys, times, offsets, codes, at, out):
+    """:func:`sample` of slerp, nlerp and step tracks from the raw keys (no
+    :func:`prepare`, no velocity). Returns (keys that are not rotations, non-finite
+    sample times, samples outside their track's key range)."""
+    n = keys.shape[0]
+    nc = (n + KEY_CHUNK * 16 - 1) // (KEY_CHUNK * 16)
+    badk = 0
+    for c in prange(nc):
+        lo = c * KEY_CHUNK * 16
+        badk += _bad_keys(keys, lo, min(n, lo + KEY_CHUNK * 16))
+    nt = offsets.shape[0] - 1
+    ns = at.shape[1]
+    per = (ns + SAMPLE_CHUNK - 1) // SAMPLE_CHUNK
+    bad = 0
+    outside = 0
+    if badk:
+        return badk, bad, outside
+    for w in prange(nt * per):
+        wi = np.int64(w)  # the parallel prange index is unsigned
+        tr = wi // per
+        j0 = (wi - tr * per) * SAMPLE_CHUNK
+        b, x = _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, min(ns, j0 + SAMPLE_CHUNK))
+        bad += b
+        outside += x
+    return badk, bad, outside

@@ -1,0 +1,54 @@
+"""sample_tracks without squad and velocity goes straight from the keys: each sample is
+the element-wise slerp/nlerp of its key pair, bit for bit, sorted or not, across sample
+chunks, and bad keys are still reported."""
+
+import numpy as np
+import pytest
+
+import quatkit as qk
+
+
+def _tracks(n_tracks, n_keys, seed, dtype=np.float64):
+    rng = np.random.default_rng(seed)
+    keys = qk.unflip(qk.random((n_tracks, n_keys), rng=rng), axis=1).astype(dtype)
+    times = np.cumsum(rng.uniform(0.01, 1.0, (n_tracks, n_keys)), axis=1)
+    return keys, times
+
+
+@pytest.mark.parametrize("method", ["slerp", "nlerp"])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_samples_are_the_element_wise_op_of_their_key_pair(method, dtype):
+    keys, times = _tracks(3, 700, seed=1, dtype=dtype)
+    # more samples than one chunk, starting before the first key, ending after the last
+    at = np.sort(np.random.default_rng(2).uniform(-5, times.max() + 5, 1500))
+    q = qk.sample_tracks(keys, times, at, method=method)
+    fn = qk.slerp if method == "slerp" else qk.nlerp
+    for tr in range(3):
+        t = times[tr]
+        k = np.searchsorted(t, at, side="right") - 1
+        inside = (k >= 0) & (k < len(t) - 1)
+        i = k[inside]
+        u = ((at[inside] - t[i]) / (t[i + 1] - t[i])).astype(dtype)
+        ref = fn(keys[tr, i], keys[tr, i + 1], u)
+        np.testing.assert_array_equal(q[tr, inside], ref)
+        held = keys[tr, np.clip(k[~inside], 0, len(t) - 1)]
+        np.testing.assert_array_equal(q[tr, ~inside], held)
+
+
+def test_sorted_and_unsorted_times_agree_and_match_the_two_pass_form():
+    keys, times = _tracks(4, 300, seed=3)
+    at = np.random.default_rng(4).uniform(-1, times.max() + 1, 2000)
+    order = np.argsort(at)
+    a = qk.sample_tracks(keys, times, at)
+    b = qk.sample_tracks(keys, times, at[order])
+    np.testing.assert_array_equal(a[:, order], b)
+    # with velocities the two-pass form runs: the same rotations to rounding
+    c, _ = qk.sample_tracks(keys, times, at, velocity="world")
+    np.testing.assert_allclose(a, c, atol=4e-16)
+
+
+def test_a_bad_key_is_reported_even_where_no_sample_falls():
+    keys, times = _tracks(2, 50, seed=5)
+    keys[1, 40] = np.nan
+    with pytest.raises(ValueError, match="keys"):
+        qk.sample_tracks(keys, times, [times[0, 0]])
