@@ -18,7 +18,7 @@ def _tracks(n_tracks, n_keys, seed, dtype=np.float64):
 @pytest.mark.parametrize("method", ["slerp", "nlerp"])
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_samples_are_the_element_wise_op_of_their_key_pair(method, dtype):
-    keys, times = _tracks(3, 700, seed=1, dtype=dtype)
+    keys, times = _tracks(3, 700, seed=1, dtype=dtype)  # about 2 samples per key
     # more samples than one chunk, starting before the first key, ending after the last
     at = np.sort(np.random.default_rng(2).uniform(-5, times.max() + 5, 1500))
     q = qk.sample_tracks(keys, times, at, method=method)

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import prange
 
-from ._jit import batch, flat_twin, scalar
+from ._jit import batch, flat_twin, inline, scalar
 from ._layout import row_step as _step
-from ._mathfn import atan2, sincos
+from ._mathfn import atan2, atan2_into, sincos, sincos_into
 from ._scalar import finite3, qrotate, valid_rotation
 from ._store import BLOCK, fence, put
 
@@ -217,26 +218,48 @@ def from_matrix(m, out, flags, check, atol):
     return nflag
 
 
+# The conversions with a sine or an arc tangent run by blocks, as the Euler kernels do:
+# a scalar pass gathers each block's arguments into contiguous scratch arrays, one
+# vectorised pass (``sincos_into`` / ``atan2_into``, the same bits as ``sincos`` /
+# ``atan2``) takes the transcendental function of the whole block, and a last pass
+# assembles the results with selects. A call of ``sincos`` or ``atan2`` per element
+# kept the loop scalar.
+_BLOCK = 1024
+
+
+@inline
+def _fin3(x, y, z):
+    return x - x == 0.0 and y - y == 0.0 and z - z == 0.0
+
+
 @batch
 def from_rotvec(rv, out, scale):
     """``scale`` converts the input unit to radians (1 or π/180)."""
+    n = out.shape[0]
     bad = 0
-    for i in prange(out.shape[0]):
-        x, y, z = scale * rv[i, 0], scale * rv[i, 1], scale * rv[i, 2]
-        if not finite3((x, y, z)):
-            bad += 1
-        th = math.sqrt(x * x + y * y + z * z)
-        sh, ch = sincos(0.5 * th)
-        if th <= 1e-3:
-            # sin(θ/2)/θ by its series, as scipy does (error below 1e-19 there)
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        h = np.empty(m)
+        sn = np.empty(m)
+        cs = np.empty(m)
+        nb = 0
+        for i in range(m):
+            x, y, z = scale * rv[lo + i, 0], scale * rv[lo + i, 1], scale * rv[lo + i, 2]
+            nb += 0 if _fin3(x, y, z) else 1
+            h[i] = 0.5 * math.sqrt(x * x + y * y + z * z)
+        sincos_into(h, sn, cs)
+        for i in range(m):
+            x, y, z = scale * rv[lo + i, 0], scale * rv[lo + i, 1], scale * rv[lo + i, 2]
+            th = math.sqrt(x * x + y * y + z * z)
+            # sin(θ/2)/θ by its series for θ ≤ 1e-3, as scipy does (error below 1e-19)
             t2 = th * th
-            k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
-        else:
-            k = sh / th
-        out[i, 0] = k * x
-        out[i, 1] = k * y
-        out[i, 2] = k * z
-        out[i, 3] = ch
+            k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sn[i] / th
+            out[lo + i, 0] = k * x
+            out[lo + i, 1] = k * y
+            out[lo + i, 2] = k * z
+            out[lo + i, 3] = cs[i]
+        bad += nb
     return bad
 
 
@@ -244,65 +267,103 @@ def from_rotvec(rv, out, scale):
 def to_rotvec(q, out, scale):
     """Rotation vector of ``q/‖q‖`` with angle in [0, π]; ``scale`` converts radians to
     the output unit."""
+    n = out.shape[0]
     bad = 0
-    for i in prange(out.shape[0]):
-        x, y, z, w = float(q[i, 0]), float(q[i, 1]), float(q[i, 2]), float(q[i, 3])
-        if not valid_rotation((x, y, z, w)):
-            bad += 1
-        if w < 0.0:
-            x, y, z, w = -x, -y, -z, -w
-        r = math.sqrt(x * x + y * y + z * z)
-        # θ = 2 atan2(r, w); θ / sin(θ/2) = θ ‖q‖ / r, exact for every r > 0
-        if r > 0.0:
-            k = scale * 2.0 * atan2(r, w) / r
-        else:
-            k = scale * 2.0 / w
-        out[i, 0] = k * x
-        out[i, 1] = k * y
-        out[i, 2] = k * z
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        ys = np.empty(m)
+        xs = np.empty(m)
+        at = np.empty(m)
+        nb = 0
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            n2 = x * x + y * y + z * z + w * w
+            nb += 0 if (n2 > 0.0 and n2 < math.inf) else 1
+            ys[i] = math.sqrt(x * x + y * y + z * z)
+            xs[i] = w
+        atan2_into(ys, xs, at)
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            r = ys[i]
+            # θ = 2 atan2(r, w); θ / sin(θ/2) = θ ‖q‖ / r, exact for every r > 0
+            k = scale * 2.0 * at[i] / r if r > 0.0 else scale * 2.0 / w
+            out[lo + i, 0] = k * x
+            out[lo + i, 1] = k * y
+            out[lo + i, 2] = k * z
+        bad += nb
     return bad
+
+
+@inline
+def _row_pos(q, i):
+    """Row ``i`` in float64, flipped to ``w >= 0``."""
+    x, y, z, w = float(q[i, 0]), float(q[i, 1]), float(q[i, 2]), float(q[i, 3])
+    s = -1.0 if w < 0.0 else 1.0
+    return s * x, s * y, s * z, s * w
 
 
 @batch
 def from_axis_angle(axis, ang, out, scale):
     sa, st = _step(axis), _step(ang)
+    n = out.shape[0]
     bad = 0
-    for n in prange(out.shape[0]):
-        i = n * sa
-        x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
-        th = scale * ang[n * st]
-        n2 = x * x + y * y + z * z
-        if not (n2 > 0.0 and n2 < math.inf and th - th == 0.0):
-            bad += 1
-        sh, ch = sincos(0.5 * th)
-        k = sh / math.sqrt(n2)
-        out[n, 0] = k * x
-        out[n, 1] = k * y
-        out[n, 2] = k * z
-        out[n, 3] = ch
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        h = np.empty(m)
+        sn = np.empty(m)
+        cs = np.empty(m)
+        nb = 0
+        for j in range(m):
+            i = (lo + j) * sa
+            x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
+            th = scale * ang[(lo + j) * st]
+            n2 = x * x + y * y + z * z
+            nb += 0 if (n2 > 0.0 and n2 < math.inf and th - th == 0.0) else 1
+            h[j] = 0.5 * th
+        sincos_into(h, sn, cs)
+        for j in range(m):
+            i = (lo + j) * sa
+            x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
+            k = sn[j] / math.sqrt(x * x + y * y + z * z)
+            out[lo + j, 0] = k * x
+            out[lo + j, 1] = k * y
+            out[lo + j, 2] = k * z
+            out[lo + j, 3] = cs[j]
+        bad += nb
     return bad
 
 
 @batch
 def to_axis_angle(q, axis, ang, scale):
     """Unit axis and angle in [0, π]; the identity gets the x axis."""
+    n = ang.shape[0]
     bad = 0
-    for i in prange(ang.shape[0]):
-        x, y, z, w = float(q[i, 0]), float(q[i, 1]), float(q[i, 2]), float(q[i, 3])
-        if not valid_rotation((x, y, z, w)):
-            bad += 1
-        if w < 0.0:
-            x, y, z, w = -x, -y, -z, -w
-        r = math.sqrt(x * x + y * y + z * z)
-        ang[i] = scale * 2.0 * atan2(r, w)
-        if r > 0.0:
-            axis[i, 0] = x / r
-            axis[i, 1] = y / r
-            axis[i, 2] = z / r
-        else:
-            axis[i, 0] = 1.0
-            axis[i, 1] = 0.0
-            axis[i, 2] = 0.0
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        ys = np.empty(m)
+        xs = np.empty(m)
+        at = np.empty(m)
+        nb = 0
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            n2 = x * x + y * y + z * z + w * w
+            nb += 0 if (n2 > 0.0 and n2 < math.inf) else 1
+            ys[i] = math.sqrt(x * x + y * y + z * z)
+            xs[i] = w
+        atan2_into(ys, xs, at)
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            r = ys[i]
+            ang[lo + i] = scale * 2.0 * at[i]
+            pos = r > 0.0
+            rr = r if pos else 1.0
+            axis[lo + i, 0] = x / rr if pos else 1.0
+            axis[lo + i, 1] = y / rr if pos else 0.0
+            axis[lo + i, 2] = z / rr if pos else 0.0
+        bad += nb
     return bad
 
 

@@ -141,6 +141,15 @@ def _sample_times(at, nt: int) -> np.ndarray:
     )
 
 
+# Samples per key up to which slerp/nlerp tracks are sampled straight from the keys
+# (each sample costs an element-wise slerp, but no key is prepared); with more samples
+# per key the two passes win, whose per-sample work reuses each segment's angle. One
+# track, 1e6 sorted samples, Intel Xeon (benchmarks/bench_convert.py): direct ÷ two-pass
+# 0.21 at 1 sample per key, 0.62 at 2, 0.90 at 4, 0.98 at 8, 1.16 at 16, 1.40 at 100.
+# Both forms do the same arithmetic per element on any CPU, so the crossover moves little.
+DIRECT_SPAN = 8
+
+
 def sample_tracks(
     keys,
     times,
@@ -219,9 +228,9 @@ def sample_tracks(
         return (q, w) if velocity else q
     _check_times(t, off)
     n = k.shape[0]
-    if not velocity and ns and not (codes == _k.SQUAD).any():
-        # no squad track, no velocity: straight from the keys (same bits, no passes
-        # over every key first)
+    if not velocity and ns and n * DIRECT_SPAN >= nt * ns and not (codes == _k.SQUAD).any():
+        # no squad track, no velocity, few samples per key: straight from the keys
+        # (no passes over every key first; see _k.sample_direct)
         badk, bad, outside = run(_k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY)
         if badk:
             _raise_bad_keys(k, off)
