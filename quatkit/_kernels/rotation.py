@@ -229,7 +229,7 @@ _BLOCK = 1024
 
 @inline
 def _fin3(x, y, z):
-    return x - x == 0.0 and y - y == 0.0 and z - z == 0.0
+    return (x - x == 0.0) & (y - y == 0.0) & (z - z == 0.0)
 
 
 @batch
@@ -251,7 +251,7 @@ def from_rotvec(rv, out, scale):
         sincos_into(h, sn, cs)
         for i in range(m):
             x, y, z = scale * rv[lo + i, 0], scale * rv[lo + i, 1], scale * rv[lo + i, 2]
-            th = math.sqrt(x * x + y * y + z * z)
+            th = 2.0 * h[i]  # exact: the θ of the first pass
             # sin(θ/2)/θ by its series for θ ≤ 1e-3, as scipy does (error below 1e-19)
             t2 = th * th
             k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sn[i] / th
@@ -279,7 +279,7 @@ def to_rotvec(q, out, scale):
         for i in range(m):
             x, y, z, w = _row_pos(q, lo + i)
             n2 = x * x + y * y + z * z + w * w
-            nb += 0 if (n2 > 0.0 and n2 < math.inf) else 1
+            nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
         atan2_into(ys, xs, at)
@@ -320,7 +320,7 @@ def from_axis_angle(axis, ang, out, scale):
             x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
             th = scale * ang[(lo + j) * st]
             n2 = x * x + y * y + z * z
-            nb += 0 if (n2 > 0.0 and n2 < math.inf and th - th == 0.0) else 1
+            nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (th - th == 0.0) else 1
             h[j] = 0.5 * th
         sincos_into(h, sn, cs)
         for j in range(m):
@@ -350,7 +350,7 @@ def to_axis_angle(q, axis, ang, scale):
         for i in range(m):
             x, y, z, w = _row_pos(q, lo + i)
             n2 = x * x + y * y + z * z + w * w
-            nb += 0 if (n2 > 0.0 and n2 < math.inf) else 1
+            nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
         atan2_into(ys, xs, at)
