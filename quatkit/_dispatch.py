@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._kernels._jit import PARALLEL_THRESHOLD
+from ._kernels._jit import PARALLEL_THRESHOLD, STREAM_BYTES
 from ._kernels._store import stream_flag
 from ._validate import (
     F32,
@@ -81,11 +81,12 @@ def rows(
     the kernel's flat twin where it has one and its conditions hold."""
     twin = kernel.flat
     if twin is not None and threads and n >= twin.min_rows and _full(n, inputs + (out,)):
+        # (a list, not a generator: this path runs on every call from 64 rows on)
         fo = out.reshape(-1)
-        fi = tuple(a.reshape(-1) for a in inputs)
+        fi = [a.reshape(-1) for a in inputs]
         if not twin.streams:
             return variant(twin.kernel, n * cost)(*fi, fo, *extra)
-        nt = stream_flag(fo.nbytes, fo, fi)
+        nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= STREAM_BYTES else None
         if nt or not twin.stream_only:
             return variant(twin.kernel, n * cost)(*fi, fo, *extra, nt)
     if threads and n * cost >= PARALLEL_THRESHOLD:
