@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import prange
 
 from ._jit import batch, flat_twin, scalar
 from ._layout import put4, row4
+from ._mathfn import atan2_into, sincos_into
 from ._layout import row_step as _step
 from ._scalar import (
     finite4,
@@ -160,42 +162,134 @@ def dot(a, b, out):
     return bad
 
 
+# exp and log by blocks, as the conversions in _kernels/rotation.py: the sine and cosine
+# (exp) or the arc tangent (log) of a whole block in one vectorised pass of
+# ``sincos_into`` / ``atan2_into`` (within 1 ulp, as the C library), the rest per row.
+# The same formulas as ``qexp`` / ``qlog``; ``math.exp`` and ``math.log`` stay calls.
+_BLOCK = 1024
+
+
 @batch
 def exp(a, out):
+    n = out.shape[0]
     bad = 0
-    for i in prange(out.shape[0]):
-        p = row4(a, i)
-        if not finite4(p):
-            bad += 1
-        r = qexp(p)
-        put4(out, i, r)
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        h = np.empty(m)
+        sn = np.empty(m)
+        cs = np.empty(m)
+        nb = 0
+        for i in range(m):
+            x, y, z, w = float(a[lo + i, 0]), float(a[lo + i, 1]), float(a[lo + i, 2]), float(a[lo + i, 3])
+            nb += 0 if (x - x) + (y - y) + (z - z) + (w - w) == 0.0 else 1
+            h[i] = math.sqrt(x * x + y * y + z * z)
+        sincos_into(h, sn, cs)
+        for i in range(m):
+            x, y, z, w = float(a[lo + i, 0]), float(a[lo + i, 1]), float(a[lo + i, 2]), float(a[lo + i, 3])
+            r = h[i]
+            e = math.exp(w)
+            # sin(r)/r by its series: exact to rounding for r < 1e-4 (next term r⁶/5040)
+            r2 = r * r
+            k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else sn[i] / r
+            ek = e * k
+            out[lo + i, 0] = ek * x
+            out[lo + i, 1] = ek * y
+            out[lo + i, 2] = ek * z
+            out[lo + i, 3] = e * cs[i]
+        bad += nb
     return bad
 
 
 @batch
 def log(a, out):
+    """``(u/‖u‖ · atan2(‖u‖, w), ln‖a‖)``; the x axis for a negative real quaternion."""
+    n = out.shape[0]
     bad = 0
-    for i in prange(out.shape[0]):
-        p = row4(a, i)
-        if not valid_rotation(p):
-            bad += 1
-        r = qlog(p)
-        put4(out, i, r)
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        ys = np.empty(m)
+        xs = np.empty(m)
+        at = np.empty(m)
+        nb = 0
+        for i in range(m):
+            x, y, z, w = float(a[lo + i, 0]), float(a[lo + i, 1]), float(a[lo + i, 2]), float(a[lo + i, 3])
+            n2 = x * x + y * y + z * z + w * w
+            nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
+            ys[i] = math.sqrt(x * x + y * y + z * z)
+            xs[i] = w
+        atan2_into(ys, xs, at)
+        for i in range(m):
+            x, y, z, w = float(a[lo + i, 0]), float(a[lo + i, 1]), float(a[lo + i, 2]), float(a[lo + i, 3])
+            r = ys[i]
+            lw = math.log(math.sqrt((x * x + y * y + z * z) + w * w))
+            if r == 0.0:
+                out[lo + i, 0] = math.pi if w < 0.0 else 0.0
+                out[lo + i, 1] = 0.0
+                out[lo + i, 2] = 0.0
+            else:
+                k = at[i] / r
+                out[lo + i, 0] = k * x
+                out[lo + i, 1] = k * y
+                out[lo + i, 2] = k * z
+            out[lo + i, 3] = lw
+        bad += nb
     return bad
 
 
 @batch
 def power(a, t, out):
+    """``exp(t log a)`` by blocks: the arc tangents of :func:`log`, then the sines and
+    cosines of :func:`exp`, each in one vectorised pass (the formulas of ``qpow``)."""
     sa, st = _step(a), _step(t)
+    n = out.shape[0]
     bad = 0
-    for n in prange(out.shape[0]):
-        i = n * sa
-        p = row4(a, i)
-        ti = t[n * st]
-        if not (valid_rotation(p) and ti - ti == 0.0):
-            bad += 1
-        r = qpow(p, ti)
-        put4(out, n, r)
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        ys = np.empty(m)
+        xs = np.empty(m)
+        at = np.empty(m)
+        v = np.empty((m, 4))
+        nb = 0
+        for i in range(m):
+            j = (lo + i) * sa
+            x, y, z, w = float(a[j, 0]), float(a[j, 1]), float(a[j, 2]), float(a[j, 3])
+            ti = t[(lo + i) * st]
+            n2 = x * x + y * y + z * z + w * w
+            nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (ti - ti == 0.0) else 1
+            ys[i] = math.sqrt(x * x + y * y + z * z)
+            xs[i] = w
+        atan2_into(ys, xs, at)
+        for i in range(m):
+            j = (lo + i) * sa
+            x, y, z, w = float(a[j, 0]), float(a[j, 1]), float(a[j, 2]), float(a[j, 3])
+            ti = t[(lo + i) * st]
+            r = ys[i]
+            lw = math.log(math.sqrt((x * x + y * y + z * z) + w * w))
+            if r == 0.0:
+                l0, l1, l2 = (math.pi if w < 0.0 else 0.0), 0.0, 0.0
+            else:
+                k = at[i] / r
+                l0, l1, l2 = k * x, k * y, k * z
+            v[i, 0] = ti * l0
+            v[i, 1] = ti * l1
+            v[i, 2] = ti * l2
+            v[i, 3] = ti * lw
+            ys[i] = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+        sincos_into(ys, xs, at)  # sin into xs, cos into at
+        for i in range(m):
+            r = ys[i]
+            e = math.exp(v[i, 3])
+            r2 = r * r
+            k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else xs[i] / r
+            ek = e * k
+            out[lo + i, 0] = ek * v[i, 0]
+            out[lo + i, 1] = ek * v[i, 1]
+            out[lo + i, 2] = ek * v[i, 2]
+            out[lo + i, 3] = e * at[i]
+        bad += nb
     return bad
 
 
