@@ -37,13 +37,20 @@ def from_euler(angles, axes, intrinsic, scale, out):
         sn = np.empty(m * k)
         cs = np.empty(m * k)
         nb = 0
-        for i in range(m):
-            for j in range(k):
-                a = half * float(angles[lo + i, j])
-                if not (a - a == 0.0):
-                    nb += 1
-                h[i * k + j] = a
+        if k == 3:
+            nb = _halves3(angles[lo : lo + m], half, h)
+        else:
+            for i in range(m):
+                for j in range(k):
+                    a = half * float(angles[lo + i, j])
+                    if not (a - a == 0.0):
+                        nb += 1
+                    h[i * k + j] = a
         sincos_into(h, sn, cs)
+        if k == 3:
+            _compose3(sn, cs, axes[0], axes[1], axes[2], intrinsic, out[lo : lo + m])
+            bad += nb
+            continue
         for i in range(m):
             q = (0.0, 0.0, 0.0, 1.0)
             for j in range(k):
@@ -61,6 +68,53 @@ def from_euler(angles, axes, intrinsic, scale, out):
             out[lo + i, 3] = q[3]
         bad += nb
     return bad
+
+
+@inline
+def _elem(ax, s, c):
+    return (s if ax == 0 else 0.0, s if ax == 1 else 0.0, s if ax == 2 else 0.0, c)
+
+
+@scalar
+def _halves3(angles, half, h):
+    """The first loop of :func:`from_euler` for three angles a row, unrolled and without
+    branches; returns the count of non-finite angles."""
+    nb = 0
+    for i in range(angles.shape[0]):
+        a0 = half * float(angles[i, 0])
+        a1 = half * float(angles[i, 1])
+        a2 = half * float(angles[i, 2])
+        h[3 * i] = a0
+        h[3 * i + 1] = a1
+        h[3 * i + 2] = a2
+        nb += (0 if a0 - a0 == 0.0 else 1) + (0 if a1 - a1 == 0.0 else 1) + (0 if a2 - a2 == 0.0 else 1)
+    return nb
+
+
+@scalar
+def _compose3(sn, cs, a0, a1, a2, intrinsic, out):
+    """The loop of :func:`from_euler` for three axes, unrolled, one loop per order (the
+    same products in the same order, so the same bits; the loop over a run-time number
+    of axes kept the block scalar)."""
+    one = (0.0, 0.0, 0.0, 1.0)
+    if intrinsic:
+        for i in range(out.shape[0]):
+            q = qmul(one, _elem(a0, sn[3 * i], cs[3 * i]))
+            q = qmul(q, _elem(a1, sn[3 * i + 1], cs[3 * i + 1]))
+            q = qmul(q, _elem(a2, sn[3 * i + 2], cs[3 * i + 2]))
+            out[i, 0] = q[0]
+            out[i, 1] = q[1]
+            out[i, 2] = q[2]
+            out[i, 3] = q[3]
+    else:
+        for i in range(out.shape[0]):
+            q = qmul(_elem(a0, sn[3 * i], cs[3 * i]), one)
+            q = qmul(_elem(a1, sn[3 * i + 1], cs[3 * i + 1]), q)
+            q = qmul(_elem(a2, sn[3 * i + 2], cs[3 * i + 2]), q)
+            out[i, 0] = q[0]
+            out[i, 1] = q[1]
+            out[i, 2] = q[2]
+            out[i, 3] = q[3]
 
 
 @inline
