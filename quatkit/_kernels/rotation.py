@@ -7,9 +7,9 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, flat_twin, scalar
+from ._jit import batch, flat_twin, inline, scalar
 from ._layout import row_step as _step
-from ._mathfn import atan2, sincos
+from ._mathfn import atan2, atan2_into, sincos_into
 from ._scalar import finite3, pow2_scaled, qrotate, valid_rotation
 from ._store import BLOCK, fence, put
 
@@ -28,24 +28,83 @@ def rotate_paired(q, v, out, sign):
     bad = 0
     for n in prange(out.shape[0]):
         i, j = n * sq, n * sv
-        p = (q[i, 0], q[i, 1], q[i, 2], sign * q[i, 3])
+        w = q[i, 3]
+        p = (q[i, 0], q[i, 1], q[i, 2], -w if sign < 0.0 else w)  # in q's precision
         u = (v[j, 0], v[j, 1], v[j, 2])
-        bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
-        r = qrotate(p, u)
-        out[n, 0] = r[0]
-        out[n, 1] = r[1]
-        out[n, 2] = r[2]
+        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]):
+            b, r = _rotate_rescaled(p, u)
+            bad += b
+            out[n, 0] = r[0]
+            out[n, 1] = r[1]
+            out[n, 2] = r[2]
+        else:
+            bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
+            r2 = qrotate(p, u)
+            out[n, 0] = r2[0]
+            out[n, 1] = r2[1]
+            out[n, 2] = r2[2]
+    return bad
+
+
+@scalar
+def _rotate_rescaled(p, u):
+    """``(bad count, rotate(p, u))`` for a quaternion whose squared norm under- or
+    overflows in its precision: scaled exactly by a power of two first (largest component
+    in [0.5, 1), back in ``p``'s precision, so the same arithmetic as for a unit ``p``
+    follows), so a norm of 1e-30 or 1e30 rotates like a unit one; zero and non-finite
+    ``p`` are bad."""
+    T = type(p[0])
+    s = pow2_scaled(p)
+    ps = (T(s[0]), T(s[1]), T(s[2]), T(s[3]))
+    return (0 if valid_rotation(ps) else 1) + (0 if finite3(u) else 1), qrotate(ps, u)
+
+
+@scalar
+def _rotate_pairs_rescued(qf, vf, of, sign, stream):
+    """:func:`_rotate_pairs_block` for a block holding a quaternion whose squared norm
+    under- or overflows (or is not finite): row by row, each such row rescaled."""
+    bad = 0
+    for n in range(of.shape[0] // 3):
+        i = 4 * n
+        j = 3 * n
+        w = qf[i + 3]
+        p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
+        u = (vf[j], vf[j + 1], vf[j + 2])
+        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]):
+            b, r = _rotate_rescaled(p, u)
+            bad += b
+            put(of, j, r[0], stream)
+            put(of, j + 1, r[1], stream)
+            put(of, j + 2, r[2], stream)
+        else:
+            bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
+            r2 = qrotate(p, u)
+            put(of, j, r2[0], stream)
+            put(of, j + 1, r2[1], stream)
+            put(of, j + 2, r2[2], stream)
+    fence(stream)
     return bad
 
 
 @scalar
 def _rotate_pairs_block(qf, vf, of, sign, stream):
-    """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises)."""
+    """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises). A
+    block with a quaternion whose squared norm under- or overflows goes row by row
+    (:func:`_rotate_pairs_rescued`); the scan for one is a vectorised pass over the
+    block's quaternions."""
+    nfar = 0
+    for n in range(of.shape[0] // 3):
+        i = 4 * n
+        x, y, z, w = qf[i], qf[i + 1], qf[i + 2], qf[i + 3]
+        nfar += 1 if _far(x * x + y * y + z * z + w * w) else 0
+    if nfar:
+        return _rotate_pairs_rescued(qf, vf, of, sign, stream)
     bad = 0
     for n in range(of.shape[0] // 3):
         i = 4 * n
         j = 3 * n
-        p = (qf[i], qf[i + 1], qf[i + 2], sign * qf[i + 3])
+        w = qf[i + 3]
+        p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
         u = (vf[j], vf[j + 1], vf[j + 2])
         bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
         r = qrotate(p, u)
@@ -74,7 +133,9 @@ def rotate_pairs(qf, vf, of, sign, stream):
     return bad
 
 
-flat_twin(rotate_paired, rotate_pairs)
+# From 64 rows (not only from the threaded size): serial in cache the flat form was
+# faster from a few dozen rows on (benchmarks/TUNING.md, "Intel Xeon").
+flat_twin(rotate_paired, rotate_pairs, min_rows=64)
 
 
 @batch
@@ -216,26 +277,48 @@ def from_matrix(m, out, flags, check, atol):
     return nflag
 
 
+# The conversions with a sine or an arc tangent run by blocks, as the Euler kernels do:
+# a scalar pass gathers each block's arguments into contiguous scratch arrays, one
+# vectorised pass (``sincos_into`` / ``atan2_into``, the same bits as ``sincos`` /
+# ``atan2``) takes the transcendental function of the whole block, and a last pass
+# assembles the results with selects. A call of ``sincos`` or ``atan2`` per element
+# kept the loop scalar.
+_BLOCK = 1024
+
+
+@inline
+def _fin3(x, y, z):
+    return (x - x == 0.0) & (y - y == 0.0) & (z - z == 0.0)
+
+
 @batch
 def from_rotvec(rv, out, scale):
     """``scale`` converts the input unit to radians (1 or π/180)."""
+    n = out.shape[0]
     bad = 0
-    for i in prange(out.shape[0]):
-        x, y, z = scale * rv[i, 0], scale * rv[i, 1], scale * rv[i, 2]
-        if not finite3((x, y, z)):
-            bad += 1
-        th = math.sqrt(x * x + y * y + z * z)
-        sh, ch = sincos(0.5 * th)
-        if th <= 1e-3:
-            # sin(θ/2)/θ by its series, as scipy does (error below 1e-19 there)
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        h = np.empty(m)
+        sn = np.empty(m)
+        cs = np.empty(m)
+        nb = 0
+        for i in range(m):
+            x, y, z = scale * rv[lo + i, 0], scale * rv[lo + i, 1], scale * rv[lo + i, 2]
+            nb += 0 if _fin3(x, y, z) else 1
+            h[i] = 0.5 * math.sqrt(x * x + y * y + z * z)
+        sincos_into(h, sn, cs)
+        for i in range(m):
+            x, y, z = scale * rv[lo + i, 0], scale * rv[lo + i, 1], scale * rv[lo + i, 2]
+            th = 2.0 * h[i]  # exact: the θ of the first pass
+            # sin(θ/2)/θ by its series for θ ≤ 1e-3, as scipy does (error below 1e-19)
             t2 = th * th
-            k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
-        else:
-            k = sh / th
-        out[i, 0] = k * x
-        out[i, 1] = k * y
-        out[i, 2] = k * z
-        out[i, 3] = ch
+            k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sn[i] / th
+            out[lo + i, 0] = k * x
+            out[lo + i, 1] = k * y
+            out[lo + i, 2] = k * z
+            out[lo + i, 3] = cs[i]
+        bad += nb
     return bad
 
 
@@ -243,67 +326,151 @@ def from_rotvec(rv, out, scale):
 def to_rotvec(q, out, scale):
     """Rotation vector of ``q/‖q‖`` with angle in [0, π]; ``scale`` converts radians to
     the output unit."""
+    n = out.shape[0]
     bad = 0
-    for i in prange(out.shape[0]):
-        # scaled exactly first: any norm but 0 and inf is a rotation
-        x, y, z, w = pow2_scaled((q[i, 0], q[i, 1], q[i, 2], q[i, 3]))
-        if not valid_rotation((x, y, z, w)):
-            bad += 1
-        if w < 0.0:
-            x, y, z, w = -x, -y, -z, -w
-        r = math.sqrt(x * x + y * y + z * z)
-        # θ = 2 atan2(r, w); θ / sin(θ/2) = θ ‖q‖ / r, exact for every r > 0
-        if r > 0.0:
-            k = scale * 2.0 * atan2(r, w) / r
-        else:
-            k = scale * 2.0 / w
-        out[i, 0] = k * x
-        out[i, 1] = k * y
-        out[i, 2] = k * z
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        ys = np.empty(m)
+        xs = np.empty(m)
+        at = np.empty(m)
+        far = np.empty(m, np.int8)
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            n2 = x * x + y * y + z * z + w * w
+            far[i] = 1 if _far(n2) else 0
+            ys[i] = math.sqrt(x * x + y * y + z * z)
+            xs[i] = w
+        atan2_into(ys, xs, at)
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            r = ys[i]
+            # θ = 2 atan2(r, w); θ / sin(θ/2) = θ ‖q‖ / r, exact for every r > 0
+            k = scale * 2.0 * at[i] / r if r > 0.0 else scale * 2.0 / w
+            out[lo + i, 0] = k * x
+            out[lo + i, 1] = k * y
+            out[lo + i, 2] = k * z
+        nb = 0
+        for i in range(m):  # rare: norms whose squares under- or overflow, and bad rows
+            if far[i]:
+                ok, x, y, z, w, r, t = _scaled_angle_row(q, lo + i)
+                nb += 0 if ok else 1
+                k = scale * 2.0 * t / r if r > 0.0 else scale * 2.0 / w
+                out[lo + i, 0] = k * x
+                out[lo + i, 1] = k * y
+                out[lo + i, 2] = k * z
+        bad += nb
     return bad
+
+
+@inline
+def _far(n2):
+    """Whether a squared norm is outside the range where its row converts at full
+    precision (in the precision of ``n2``): such rows are redone by
+    :func:`_scaled_angle_row`, exactly rescaled first, so norms of 1e-200 or 1e200 (and
+    zero, NaN, inf, which it reports) convert like unit ones."""
+    T = type(n2)
+    if T(1.0) + T(1e-10) == T(1.0):  # float32
+        return not ((n2 > T(_TINY32)) & (n2 < T(_HUGE32)))
+    return not ((n2 > _TINY64) & (n2 < _HUGE64))
+
+
+_TINY32, _HUGE32 = 2.0**-100, 2.0**100
+_TINY64, _HUGE64 = 2.0**-960, 2.0**960
+
+
+@scalar
+def _scaled_angle_row(q, i):
+    """Row ``i`` scaled exactly by a power of two, flipped to ``w >= 0``: ``(valid, x, y,
+    z, w, r, θ/2)`` with ``r = |(x, y, z)|`` (valid: neither zero nor non-finite)."""
+    x, y, z, w = pow2_scaled((q[i, 0], q[i, 1], q[i, 2], q[i, 3]))
+    ok = valid_rotation((x, y, z, w))
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    r = math.sqrt(x * x + y * y + z * z)
+    return ok, x, y, z, w, r, atan2(r, w)
+
+
+@inline
+def _row_pos(q, i):
+    """Row ``i`` in float64, flipped to ``w >= 0``."""
+    x, y, z, w = float(q[i, 0]), float(q[i, 1]), float(q[i, 2]), float(q[i, 3])
+    s = -1.0 if w < 0.0 else 1.0
+    return s * x, s * y, s * z, s * w
 
 
 @batch
 def from_axis_angle(axis, ang, out, scale):
     sa, st = _step(axis), _step(ang)
+    n = out.shape[0]
     bad = 0
-    for n in prange(out.shape[0]):
-        i = n * sa
-        x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
-        th = scale * ang[n * st]
-        n2 = x * x + y * y + z * z
-        if not (n2 > 0.0 and n2 < math.inf and th - th == 0.0):
-            bad += 1
-        sh, ch = sincos(0.5 * th)
-        k = sh / math.sqrt(n2)
-        out[n, 0] = k * x
-        out[n, 1] = k * y
-        out[n, 2] = k * z
-        out[n, 3] = ch
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        h = np.empty(m)
+        sn = np.empty(m)
+        cs = np.empty(m)
+        nb = 0
+        for j in range(m):
+            i = (lo + j) * sa
+            x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
+            th = scale * ang[(lo + j) * st]
+            n2 = x * x + y * y + z * z
+            nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (th - th == 0.0) else 1
+            h[j] = 0.5 * th
+        sincos_into(h, sn, cs)
+        for j in range(m):
+            i = (lo + j) * sa
+            x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
+            k = sn[j] / math.sqrt(x * x + y * y + z * z)
+            out[lo + j, 0] = k * x
+            out[lo + j, 1] = k * y
+            out[lo + j, 2] = k * z
+            out[lo + j, 3] = cs[j]
+        bad += nb
     return bad
 
 
 @batch
 def to_axis_angle(q, axis, ang, scale):
     """Unit axis and angle in [0, π]; the identity gets the x axis."""
+    n = ang.shape[0]
     bad = 0
-    for i in prange(ang.shape[0]):
-        # scaled exactly first: any norm but 0 and inf is a rotation
-        x, y, z, w = pow2_scaled((q[i, 0], q[i, 1], q[i, 2], q[i, 3]))
-        if not valid_rotation((x, y, z, w)):
-            bad += 1
-        if w < 0.0:
-            x, y, z, w = -x, -y, -z, -w
-        r = math.sqrt(x * x + y * y + z * z)
-        ang[i] = scale * 2.0 * atan2(r, w)
-        if r > 0.0:
-            axis[i, 0] = x / r
-            axis[i, 1] = y / r
-            axis[i, 2] = z / r
-        else:
-            axis[i, 0] = 1.0
-            axis[i, 1] = 0.0
-            axis[i, 2] = 0.0
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        m = min(_BLOCK, n - lo)
+        ys = np.empty(m)
+        xs = np.empty(m)
+        at = np.empty(m)
+        far = np.empty(m, np.int8)
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            n2 = x * x + y * y + z * z + w * w
+            far[i] = 1 if _far(n2) else 0
+            ys[i] = math.sqrt(x * x + y * y + z * z)
+            xs[i] = w
+        atan2_into(ys, xs, at)
+        for i in range(m):
+            x, y, z, w = _row_pos(q, lo + i)
+            r = ys[i]
+            ang[lo + i] = scale * 2.0 * at[i]
+            pos = r > 0.0
+            rr = r if pos else 1.0
+            axis[lo + i, 0] = x / rr if pos else 1.0
+            axis[lo + i, 1] = y / rr if pos else 0.0
+            axis[lo + i, 2] = z / rr if pos else 0.0
+        nb = 0
+        for i in range(m):  # rare: norms whose squares under- or overflow, and bad rows
+            if far[i]:
+                ok, x, y, z, w, r, t = _scaled_angle_row(q, lo + i)
+                nb += 0 if ok else 1
+                ang[lo + i] = scale * 2.0 * t
+                pos = r > 0.0
+                rr = r if pos else 1.0
+                axis[lo + i, 0] = x / rr if pos else 1.0
+                axis[lo + i, 1] = y / rr if pos else 0.0
+                axis[lo + i, 2] = z / rr if pos else 0.0
+        bad += nb
     return bad
 
 

@@ -235,9 +235,8 @@ def test_rotation_readers_are_scale_invariant(dtype, scale):
     """Rotating by one quaternion, its axis-angle, rotation vector and angles do not
     depend on its norm (powers of two make the scaling exact)."""
     if dtype == np.float32:
-        # float32 squares overflow past 2**64 (rescued); below 2**-63 they underflow, which
-        # the pairwise float32 kernels do not detect yet, so tiny norms stay above that
-        scale = 2.0**70 if scale > 1 else 2.0**-40
+        # float32 squares overflow past 2**64 and underflow below 2**-63: both rescued
+        scale = 2.0**70 if scale > 1 else 2.0**-70
     else:
         scale = 2.0 ** round(math.log2(scale))
     q = qk.random(16, rng=4).astype(dtype)
@@ -257,3 +256,24 @@ def test_rotation_readers_are_scale_invariant(dtype, scale):
     np.testing.assert_allclose(qk.angle(big), qk.angle(q), rtol=0, atol=tol(dtype))
     np.testing.assert_allclose(qk.angle_between(big, big[::-1]), qk.angle_between(q, q[::-1]),
                                rtol=0, atol=tol(dtype))  # fmt: skip
+
+
+@pytest.mark.parametrize("dtype, scales", [
+    (np.float64, (1e-200, 1e-160, 1e150, 1e200)),
+    (np.float32, (1e-35, 1e-25, 1e-21, 1e19, 1e25, 1e30)),
+])  # fmt: skip
+@pytest.mark.parametrize("n", [10, 5000])  # the 2-D kernel and the flat, threaded one
+def test_batch_rotation_by_tiny_and_huge_norms(dtype, scales, n):
+    q = qk.random(n, rng=7, dtype=dtype)
+    v = np.random.default_rng(8).standard_normal((n, 3)).astype(dtype)
+    atol = 1e-14 if dtype == np.float64 else 4e-6
+    for s in scales:
+        qs = (q.astype(np.float64) * s).astype(dtype)
+        for inverse in (False, True):
+            want = qk.rotate(q, v, inverse=inverse)
+            np.testing.assert_allclose(qk.rotate(qs, v, inverse=inverse), want, atol=atol)
+            inplace = v.copy()
+            qk.rotate(qs, inplace, out=inplace, inverse=inverse)
+            np.testing.assert_allclose(inplace, want, atol=atol)
+            strided = np.repeat(qs, 2, axis=0)[::2]
+            np.testing.assert_allclose(qk.rotate(strided, v, inverse=inverse), want, atol=atol)
