@@ -39,6 +39,7 @@ __all__ = [
     "variant",
     "run",
     "rows",
+    "rows2",
     "stream",
     "run_unary",
     "run_binary",
@@ -106,6 +107,22 @@ def rows(
     if threads and n * cost >= PARALLEL_THRESHOLD:
         return kernel.parallel(*lead, *inputs, out, *extra)
     return kernel.serial(*lead, *inputs, out, *extra)
+
+
+def rows2(kernel):
+    """A caller ``call(n, a, b, out, *extra)`` of a two-input row kernel that decides as
+    :func:`rows` does, with the decision for small calls made once, here: a one-element
+    call is dominated by this layer's own Python, and this keeps it to one call."""
+    serial = kernel.serial
+    twin = kernel.flat
+    below = PARALLEL_THRESHOLD if twin is None else min(PARALLEL_THRESHOLD, twin.min_rows)
+
+    def call(n: int, a: np.ndarray, b: np.ndarray, out: np.ndarray, *extra):
+        if n < below:
+            return serial(a, b, out, *extra)
+        return rows(kernel, n, (a, b), out, *extra)
+
+    return call
 
 
 def scalarize(o: np.ndarray):
@@ -207,8 +224,14 @@ def run_binary(
         fp = fast_pair(a, b, cin[0], cin[1], cout[0] if cout else 0)
         if fp is not None:
             a2, b2, o, o2, n = fp
-            if n and rows(kernel, n, (a2, b2), o2, *extra):
-                report_pair(a2, b2, names, cin, need, report)
+            if n:
+                twin = kernel.flat  # rows2, written out: one-element calls are this code
+                if n < PARALLEL_THRESHOLD and (twin is None or n < twin.min_rows):
+                    bad = kernel.serial(a2, b2, o2, *extra)
+                else:
+                    bad = rows(kernel, n, (a2, b2), o2, *extra)
+                if bad:
+                    report_pair(a2, b2, names, cin, need, report)
             return o
     x = as_last(a, cin[0], names[0]) if cin[0] else as_float(a, names[0])
     y = as_last(b, cin[1], names[1]) if cin[1] else as_float(b, names[1])

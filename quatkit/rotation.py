@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from ._dispatch import fast_pair, rows, run, run_binary, run_unary, stream
+from ._dispatch import fast_pair, rows2, run, run_binary, run_unary, stream
 from ._kernels import rotation as _k
 from ._validate import (
     F32,
@@ -45,6 +45,7 @@ __all__ = [
 ]
 
 _DEG = math.pi / 180.0
+_rotate_rows = rows2(_k.rotate_paired)
 # Below this many vectors a single quaternion goes through the paired kernel: building
 # its matrix first costs more than it saves.
 _ONE_MIN = 16
@@ -82,15 +83,19 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
     >>> np.round(rotate(qz90, [1.0, 0, 0]), 12)
     array([0., 1., 0.])
     """
-    inverse = as_bool(inverse, "inverse")
+    if inverse is not False and inverse is not True:
+        inverse = as_bool(inverse, "inverse")
     # the cheap path for plain ndarrays (one quaternion with many vectors goes the
     # matrix way)
     if out is None:
         fp = fast_pair(q, v, 4, 3, 3)
         if fp is not None:
             q2, v2, o, o2, n = fp
-            if n:
-                _rotate(q2, v2, o2, n, q2 is not q and n >= _ONE_MIN, inverse)
+            if q2 is not q and n >= _ONE_MIN:  # one quaternion, many vectors
+                _rotate(q2, v2, o2, n, True, inverse)
+            elif n and _rotate_rows(n, q2, v2, o2, -1.0 if inverse else 1.0):
+                raise_bad_quat(q2, "q")  # raises when q is the bad one
+                raise_nonfinite(v2, "v")
             return o
     qa = as_quat(q, "q")
     va = as_last(v, 3, "v")
@@ -123,7 +128,7 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
             raise_nonfinite(vr, "v")
         return
     sign = -1.0 if inverse else 1.0
-    if rows(_k.rotate_paired, n, (q, v), out, sign):  # the kernels rescale tiny/huge norms
+    if _rotate_rows(n, q, v, out, sign):  # the kernels rescale tiny/huge norms
         raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
         raise_nonfinite(vr, "v")
 

@@ -41,7 +41,9 @@ def spread(a: np.ndarray, bshape: tuple, dt: np.dtype, core: int) -> np.ndarray:
     if a.dtype != dt:
         a = a.astype(dt)
     cs = a.shape[a.ndim - core :]
-    return np.broadcast_to(a, bshape + cs).reshape((-1,) + cs)
+    if a.shape[: a.ndim - core] != bshape:
+        a = np.broadcast_to(a, bshape + cs)
+    return a.reshape((-1,) + cs)
 
 
 def _lerp(op: int, q0, q1, t, out, need: str) -> np.ndarray:
