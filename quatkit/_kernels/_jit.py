@@ -11,7 +11,10 @@ Environment switches
     batch size from which the multi-threaded variant of a kernel is used.
 ``QUATKIT_STREAM_BYTES=N``
     output size in bytes from which the kernels that support it write with
-    non-temporal stores (:mod:`quatkit._kernels._store`).
+    non-temporal stores (:mod:`quatkit._kernels._store`), where they are faster.
+``QUATKIT_STREAM=1`` / ``0``
+    whether non-temporal stores are faster on this machine, without the one-off
+    measurement that otherwise decides it (:func:`quatkit._kernels._store.stream_wins`).
 
 A cache location that cannot be written never breaks a call: the kernel is then simply
 compiled in memory.

@@ -89,30 +89,35 @@ def _rotate_pairs_rescued(qf, vf, of, sign, stream):
 @scalar
 def _rotate_pairs_block(qf, vf, of, sign, stream):
     """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises). A
-    block with a quaternion whose squared norm under- or overflows goes row by row
-    (:func:`_rotate_pairs_rescued`); the scan for one is a vectorised pass over the
-    block's quaternions."""
+    block with a quaternion whose squared norm under- or overflows in its precision (or
+    is not finite) is done again row by row (:func:`_rotate_pairs_rescued`); when the
+    result overwrites the vectors (in place) that is found by a scan first."""
+    if vf.ctypes.data == of.ctypes.data:  # in place: the vectors will be gone
+        nfar = 0
+        for n in range(of.shape[0] // 3):
+            i = 4 * n
+            x, y, z, w = qf[i], qf[i + 1], qf[i + 2], qf[i + 3]
+            nfar += 1 if _far(x * x + y * y + z * z + w * w) else 0
+        if nfar:
+            return _rotate_pairs_rescued(qf, vf, of, sign, stream)
     nfar = 0
-    for n in range(of.shape[0] // 3):
-        i = 4 * n
-        x, y, z, w = qf[i], qf[i + 1], qf[i + 2], qf[i + 3]
-        nfar += 1 if _far(x * x + y * y + z * z + w * w) else 0
-    if nfar:
-        return _rotate_pairs_rescued(qf, vf, of, sign, stream)
-    bad = 0
+    badv = 0
     for n in range(of.shape[0] // 3):
         i = 4 * n
         j = 3 * n
         w = qf[i + 3]
         p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
         u = (vf[j], vf[j + 1], vf[j + 2])
-        bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
+        nfar += 1 if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) else 0
+        badv += 0 if finite3(u) else 1
         r = qrotate(p, u)
         put(of, j, r[0], stream)
         put(of, j + 1, r[1], stream)
         put(of, j + 2, r[2], stream)
     fence(stream)
-    return bad
+    if nfar:  # not in place: the vectors are intact, so the block can be done again
+        return _rotate_pairs_rescued(qf, vf, of, sign, stream)
+    return badv
 
 
 @batch

@@ -3,6 +3,8 @@ plain stores, and the hint really reaches the compiled code."""
 
 from __future__ import annotations
 
+import json
+
 import numba
 import numpy as np
 import pytest
@@ -22,6 +24,12 @@ assert N > PARALLEL_THRESHOLD
 @pytest.fixture
 def always_stream(monkeypatch):
     monkeypatch.setattr(_store, "STREAM_BYTES", 0)
+    monkeypatch.setattr(_store, "STREAM_WINS", True)  # as on a CPU where streaming wins
+
+
+@pytest.fixture
+def streaming_wins(monkeypatch):
+    monkeypatch.setattr(_store, "STREAM_WINS", True)
 
 
 def _public(q, v):
@@ -42,8 +50,10 @@ def _public(q, v):
 def test_streamed_results_equal_plain_ones(dtype, monkeypatch):
     q = qk.random(N, rng=7, dtype=dtype)
     v = np.random.default_rng(8).normal(size=(N, 3)).astype(dtype)
+    monkeypatch.setattr(_store, "STREAM_WINS", False)
     plain = _public(q, v)
     monkeypatch.setattr(_store, "STREAM_BYTES", 0)
+    monkeypatch.setattr(_store, "STREAM_WINS", True)
     streamed = _public(q, v)
     for name, a in plain.items():
         assert a.dtype == streamed[name].dtype, name
@@ -84,9 +94,41 @@ def test_streamed_in_place_and_bad_counts(always_stream):
         qk.multiply(a, p)
 
 
-def test_large_outputs_stream_by_default():
+def test_large_outputs_stream_where_streaming_wins(monkeypatch):
+    monkeypatch.setattr(_store, "STREAM_WINS", True)
     assert _store.stream_flag(_store.STREAM_BYTES) is True
     assert _store.stream_flag(_store.STREAM_BYTES - 1) is None
+    monkeypatch.setattr(_store, "STREAM_WINS", False)
+    assert _store.stream_flag(_store.STREAM_BYTES) is None
+    assert _store.stream_flag(1 << 40) is None
+
+
+def test_the_streaming_probe_is_measured_once_and_cached(monkeypatch, tmp_path):
+    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
+    path = tmp_path / "probe.json"
+    monkeypatch.setattr(_store, "_probe_file", lambda: str(path))
+    calls = []
+    monkeypatch.setattr(_store, "_measure", lambda: calls.append(1) or True)
+    monkeypatch.setattr(_store, "STREAM_WINS", None)
+    assert _store.stream_flag(_store.STREAM_BYTES) is True  # asks the probe on first use
+    assert calls == [1] and _store.STREAM_WINS is True
+    assert json.loads(path.read_text()) == {_store._cpu_key(): True}
+    monkeypatch.setattr(_store, "_measure", lambda: pytest.fail("measured again"))
+    assert _store.stream_wins() is True  # read back from the cache file
+    path.write_text(json.dumps({_store._cpu_key(): False}))
+    assert _store.stream_wins() is False
+    path.write_text("not json")  # a damaged cache is measured again, never an error
+    monkeypatch.setattr(_store, "_measure", lambda: False)
+    assert _store.stream_wins() is False
+    monkeypatch.setenv("QUATKIT_STREAM", "1")  # the environment decides without measuring
+    monkeypatch.setattr(_store, "_measure", lambda: pytest.fail("measured despite the env"))
+    assert _store.stream_wins() is True
+    monkeypatch.setenv("QUATKIT_STREAM", "0")
+    assert _store.stream_wins() is False
+
+
+def test_the_streaming_probe_measures_a_real_answer():
+    assert _store._measure() in (True, False)
 
 
 @pytest.mark.parametrize("variant", ["serial", "parallel"])
@@ -168,7 +210,7 @@ def test_flat_rotate_kernel_names_the_bad_operand():
         qk.rotate(q, v)
 
 
-def test_no_streaming_when_the_output_starts_just_after_an_input_modulo_4k():
+def test_no_streaming_when_the_output_starts_just_after_an_input_modulo_4k(streaming_wins):
     nbytes = _store.STREAM_BYTES
     buf = np.zeros(3 * nbytes // 8 + 4096)
     a = buf[: nbytes // 8]
