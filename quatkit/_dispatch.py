@@ -40,6 +40,7 @@ __all__ = [
     "run",
     "rows",
     "rows2",
+    "small_rows",
     "stream",
     "run_unary",
     "run_binary",
@@ -107,6 +108,16 @@ def rows(
     if threads and n * cost >= PARALLEL_THRESHOLD:
         return kernel.parallel(*lead, *inputs, out, *extra)
     return kernel.serial(*lead, *inputs, out, *extra)
+
+
+def small_rows(kernel) -> tuple:
+    """``(variant, below)``: the compiled variant that every call of fewer than ``below``
+    rows of ``kernel`` takes (the serial one: below the threading threshold and the flat
+    twin's smallest batch), decided here once, so that a public function's one-element
+    path calls it without a frame of this layer in between."""
+    twin = kernel.flat
+    below = PARALLEL_THRESHOLD if twin is None else min(PARALLEL_THRESHOLD, twin.min_rows)
+    return kernel.serial, below
 
 
 def rows2(kernel):

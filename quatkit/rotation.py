@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from ._dispatch import fast_pair, rows2, run, run_binary, run_unary, stream
+from ._dispatch import fast_pair, rows2, run, run_binary, run_unary, small_rows, stream
 from ._kernels import rotation as _k
 from ._validate import (
     F32,
@@ -46,6 +46,7 @@ __all__ = [
 
 _DEG = math.pi / 180.0
 _rotate_rows = rows2(_k.rotate_paired)
+_rotate_small, _SMALL = small_rows(_k.rotate_paired)  # the one-element path, as decided there
 # Below this many vectors a single quaternion goes through the paired kernel: building
 # its matrix first costs more than it saves.
 _ONE_MIN = 16
@@ -93,7 +94,11 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
             q2, v2, o, o2, n = fp
             if q2 is not q and n >= _ONE_MIN:  # one quaternion, many vectors
                 _rotate(q2, v2, o2, n, True, inverse)
-            elif n and _rotate_rows(n, q2, v2, o2, -1.0 if inverse else 1.0):
+            elif n and (
+                _rotate_small(q2, v2, o2, -1.0 if inverse else 1.0)
+                if n < _SMALL
+                else _rotate_rows(n, q2, v2, o2, -1.0 if inverse else 1.0)
+            ):
                 raise_bad_quat(q2, "q")  # raises when q is the bad one
                 raise_nonfinite(v2, "v")
             return o
