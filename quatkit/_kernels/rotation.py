@@ -517,7 +517,16 @@ def from_two_vectors(u, v, out):
             # the image of u then misses v by about its length times the axis error.
             k = cx * ux + cy * uy + cz * uz
             cx, cy, cz = cx - k * ux, cy - k * uy, cz - k * uz
-        c = math.sqrt(cx * cx + cy * cy + cz * cz)
+        # the axis's length by its largest component first: near 180° it can be so short
+        # that its squares lose digits (subnormal), which would leave q off unit norm
+        m = max(abs(cx), abs(cy), abs(cz))
+        if m > 0.0:
+            cx, cy, cz = cx / m, cy / m, cz / m
+            c1 = math.sqrt(cx * cx + cy * cy + cz * cz)
+            cx, cy, cz = cx / c1, cy / c1, cz / c1  # the unit axis
+            c = m * c1
+        else:
+            c = 0.0
         if c == 0.0 and d < 0.0:
             ax, ay, az = abs(ux), abs(uy), abs(uz)
             if ax <= ay and ax <= az:
@@ -536,7 +545,7 @@ def from_two_vectors(u, v, out):
             out[i, 3] = 0.0
             continue
         half = 0.5 * atan2(c, d)
-        k = math.sin(half) / c if c > 0.0 else 0.0
+        k = math.sin(half)  # (cx, cy, cz) is the unit axis here (or zero)
         out[i, 0] = k * cx
         out[i, 1] = k * cy
         out[i, 2] = k * cz

@@ -15,7 +15,7 @@ import warnings
 import hypothesis.extra.numpy as hnp
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import quatkit as qk
@@ -55,6 +55,9 @@ _vec = hnp.arrays(np.float64, 3, elements=st.floats(-10, 10)).filter(
 @settings(max_examples=300, deadline=None)
 @given(u=_vec, c=st.floats(0.01, 100), e=_vec, k=st.integers(2, 20), sign=st.sampled_from([-1, 1]),
        dtype=st.sampled_from(DTYPES))  # fmt: skip
+# an axis so short near 180° that its squares were subnormal: q came out 7e-12 off unit
+@example(u=np.array([1.0, 3.0, 4.61231938e-144]), c=1.0, e=np.array([1.0, 3.0, 0.0]), k=13,
+         sign=-1, dtype=np.float64)  # fmt: skip
 def test_from_two_vectors_nearly_parallel_and_antiparallel(u, c, e, k, sign, dtype):
     v = sign * c * u + c * np.linalg.norm(u) * e * 10.0**-k  # ε at most 10^(1-k) of c·u
     u, v = u.astype(dtype), v.astype(dtype)
