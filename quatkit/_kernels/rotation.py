@@ -527,7 +527,10 @@ def from_two_vectors(u, v, out):
             c = m * c1
         else:
             c = 0.0
-        if c == 0.0 and d < 0.0:
+        # antiparallel to within 1e-100 (so the computed axis is noise of subnormal
+        # products, with a few bits left): any axis perpendicular to u is then exact to
+        # far below rounding; take the one from the basis vector least aligned with u
+        if c < 1e-100 and d < 0.0:
             ax, ay, az = abs(ux), abs(uy), abs(uz)
             if ax <= ay and ax <= az:
                 ex, ey, ez = 1.0, 0.0, 0.0

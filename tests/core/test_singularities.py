@@ -58,6 +58,9 @@ _vec = hnp.arrays(np.float64, 3, elements=st.floats(-10, 10)).filter(
 # an axis so short near 180° that its squares were subnormal: q came out 7e-12 off unit
 @example(u=np.array([1.0, 3.0, 4.61231938e-144]), c=1.0, e=np.array([1.0, 3.0, 0.0]), k=13,
          sign=-1, dtype=np.float64)  # fmt: skip
+# a subnormal component: the cross product there had a few bits left (1.8e-9 off)
+@example(u=np.array([0.5, 2.22507386e-313, 1.0]), c=1.0, e=np.array([0.5, 0.0, 1.0]), k=2,
+         sign=-1, dtype=np.float64)  # fmt: skip
 def test_from_two_vectors_nearly_parallel_and_antiparallel(u, c, e, k, sign, dtype):
     v = sign * c * u + c * np.linalg.norm(u) * e * 10.0**-k  # ε at most 10^(1-k) of c·u
     u, v = u.astype(dtype), v.astype(dtype)
