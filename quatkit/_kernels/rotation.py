@@ -327,6 +327,26 @@ def from_rotvec(rv, out, scale):
     return bad
 
 
+@scalar
+def _half_angles(q, lo, m):
+    """The first passes of :func:`to_rotvec` and :func:`to_axis_angle` over rows ``lo ..
+    lo + m``, each a loop that vectorises: ``|v|`` of each row (flipped to ``w >= 0``),
+    ``atan2(|v|, w)`` (half the angle) and whether the row needs
+    :func:`_scaled_angle_row`."""
+    ys = np.empty(m)
+    xs = np.empty(m)
+    at = np.empty(m)
+    far = np.empty(m, np.int8)
+    for i in range(m):
+        x, y, z, w = _row_pos(q, lo + i)
+        n2 = x * x + y * y + z * z + w * w
+        far[i] = 1 if _far(n2) else 0
+        ys[i] = math.sqrt(x * x + y * y + z * z)
+        xs[i] = w
+    atan2_into(ys, xs, at)
+    return ys, at, far
+
+
 @batch
 def to_rotvec(q, out, scale):
     """Rotation vector of ``q/‖q‖`` with angle in [0, π]; ``scale`` converts radians to
@@ -336,17 +356,7 @@ def to_rotvec(q, out, scale):
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
         m = min(_BLOCK, n - lo)
-        ys = np.empty(m)
-        xs = np.empty(m)
-        at = np.empty(m)
-        far = np.empty(m, np.int8)
-        for i in range(m):
-            x, y, z, w = _row_pos(q, lo + i)
-            n2 = x * x + y * y + z * z + w * w
-            far[i] = 1 if _far(n2) else 0
-            ys[i] = math.sqrt(x * x + y * y + z * z)
-            xs[i] = w
-        atan2_into(ys, xs, at)
+        ys, at, far = _half_angles(q, lo, m)
         for i in range(m):
             x, y, z, w = _row_pos(q, lo + i)
             r = ys[i]
@@ -444,17 +454,7 @@ def to_axis_angle(q, axis, ang, scale):
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
         m = min(_BLOCK, n - lo)
-        ys = np.empty(m)
-        xs = np.empty(m)
-        at = np.empty(m)
-        far = np.empty(m, np.int8)
-        for i in range(m):
-            x, y, z, w = _row_pos(q, lo + i)
-            n2 = x * x + y * y + z * z + w * w
-            far[i] = 1 if _far(n2) else 0
-            ys[i] = math.sqrt(x * x + y * y + z * z)
-            xs[i] = w
-        atan2_into(ys, xs, at)
+        ys, at, far = _half_angles(q, lo, m)
         for i in range(m):
             x, y, z, w = _row_pos(q, lo + i)
             r = ys[i]
