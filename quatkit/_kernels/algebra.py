@@ -189,22 +189,12 @@ def exp(a, out):
         cs = np.empty(m)
         nb = 0
         for i in range(m):
-            x, y, z, w = (
-                float(a[lo + i, 0]),
-                float(a[lo + i, 1]),
-                float(a[lo + i, 2]),
-                float(a[lo + i, 3]),
-            )
+            x, y, z, w = row4(a, lo + i)
             nb += 0 if (x - x) + (y - y) + (z - z) + (w - w) == 0.0 else 1
             h[i] = math.sqrt(x * x + y * y + z * z)
         sincos_into(h, sn, cs)
         for i in range(m):
-            x, y, z, w = (
-                float(a[lo + i, 0]),
-                float(a[lo + i, 1]),
-                float(a[lo + i, 2]),
-                float(a[lo + i, 3]),
-            )
+            x, y, z, w = row4(a, lo + i)
             r = h[i]
             e = math.exp(w)
             # sin(r)/r by its series: exact to rounding for r < 1e-4 (next term r⁶/5040)
@@ -232,24 +222,14 @@ def log(a, out):
         at = np.empty(m)
         nb = 0
         for i in range(m):
-            x, y, z, w = (
-                float(a[lo + i, 0]),
-                float(a[lo + i, 1]),
-                float(a[lo + i, 2]),
-                float(a[lo + i, 3]),
-            )
+            x, y, z, w = row4(a, lo + i)
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
         atan2_into(ys, xs, at)
         for i in range(m):
-            x, y, z, w = (
-                float(a[lo + i, 0]),
-                float(a[lo + i, 1]),
-                float(a[lo + i, 2]),
-                float(a[lo + i, 3]),
-            )
+            x, y, z, w = row4(a, lo + i)
             r = ys[i]
             lw = math.log(math.sqrt((x * x + y * y + z * z) + w * w))
             if r == 0.0:
