@@ -125,8 +125,55 @@ def _warmup_modules(threshold: int, verbose: bool) -> None:
                 fn(np.dtype(dtype), n)
 
 
+class _CompileTimes:
+    """A numba compile listener: wall seconds of each top-level compile (which includes
+    the helpers compiled for it), by kernel."""
+
+    def __init__(self):
+        import numba.core.event as ev
+
+        self.per: dict[str, list[float]] = {}
+        self._stack: list[float] = []
+        times = self
+
+        class Listener(ev.Listener):
+            def on_start(self, event):
+                times._stack.append(time.perf_counter())
+
+            def on_end(self, event):
+                t = time.perf_counter() - times._stack.pop()
+                if not times._stack:
+                    fn = event.data["dispatcher"].py_func
+                    times.per.setdefault(f"{fn.__module__}.{fn.__qualname__}", []).append(t)
+
+        self._ev, self._listener = ev, Listener()
+
+    def __enter__(self):
+        self._ev.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc):
+        self._ev.unregister("numba:compile", self._listener)
+
+    def table(self) -> list[str]:
+        rows = sorted(self.per.items(), key=lambda kv: -sum(kv[1]))
+        if not rows:
+            return ["nothing compiled: every kernel came from the cache"]
+        width = max(len(name) for name, _ in rows)
+        lines = [f"{'kernel':<{width}}  specialisations  total s  slowest s"]
+        for name, ts in rows:
+            lines.append(f"{name:<{width}}  {len(ts):>15}  {sum(ts):>7.2f}  {max(ts):>9.2f}")
+        return lines
+
+
 def run_warmup(args) -> int:
-    compiled, loaded, seconds = warmup(verbose=args.verbose)
+    times = _CompileTimes()
+    with times:
+        compiled, loaded, seconds = warmup(verbose=args.verbose)
+    if args.verbose:
+        print("\ncompile times, slowest first (a kernel's time includes the helpers "
+              "compiled for it):")
+        print("\n".join(times.table()))
     print(f"compiled {compiled} kernel specialisations, loaded {loaded} from the cache, in "
           f"{seconds:.1f} s; cache: {cache_location()}")
     return 0
@@ -136,5 +183,7 @@ def register(sub) -> None:
     p = sub.add_parser("info", help="versions, threading layer, threads, cache, SVML")
     p.set_defaults(run=run_info)
     p = sub.add_parser("warmup", help="compile and cache every kernel for float32 and float64")
-    p.add_argument("-v", "--verbose", action="store_true", help="name each module as it compiles")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="name each module as it compiles, then list the compile times by "
+                        "kernel, slowest first")
     p.set_defaults(run=run_warmup)

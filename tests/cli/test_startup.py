@@ -155,3 +155,35 @@ def test_a_warm_process_compiles_nothing_after_warmup(tmp_path):
     compiled, loaded, seen = json.loads(line[len("RESULT "):])
     assert seen == {"warmup": [], "rotate": [], "bake": []} and compiled == 0, seen
     assert loaded >= 80
+
+
+def test_warmup_verbose_lists_compile_times_slowest_first():
+    import numba
+
+    from quatkit._cli_tools import _CompileTimes
+
+    def fresh(k):  # a new function each time, so numba must compile it
+        src = f"def f_{k}(x):\n    s = 0.0\n    for i in range(x.shape[0]):\n        s += x[i]" \
+              f" * {k}.0\n    return s\n"
+        ns = {}
+        exec(src, ns)
+        return numba.njit(ns[f"f_{k}"])
+
+    import numpy as np
+
+    times = _CompileTimes()
+    with times:
+        fast = fresh(1)
+        fast(np.ones(3))
+        slow = fresh(2)
+        slow(np.ones(3))
+        slow(np.ones(3, np.float32))  # a second specialisation of the same kernel
+    fresh(3)(np.ones(3))  # after the context: not listed
+    table = times.table()
+    names = [line.split()[0] for line in table[1:]]
+    assert sorted(n.rsplit(".", 1)[-1] for n in names) == ["f_1", "f_2"]
+    counts = {line.split()[0].rsplit(".", 1)[-1]: int(line.split()[1]) for line in table[1:]}
+    assert counts == {"f_1": 1, "f_2": 2}
+    totals = [float(line.split()[2]) for line in table[1:]]
+    assert totals == sorted(totals, reverse=True) and all(t > 0 for t in totals)
+    assert _CompileTimes().table() == ["nothing compiled: every kernel came from the cache"]
