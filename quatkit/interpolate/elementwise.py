@@ -46,8 +46,8 @@ def spread(a: np.ndarray, bshape: tuple, dt: np.dtype, core: int) -> np.ndarray:
     return a.reshape((-1,) + cs)
 
 
-def _lerp(op: int, q0, q1, t, out, need: str) -> np.ndarray:
-    o = _lerp_fast(op, q0, q1, t, need) if out is None else None
+def _lerp(kernel, q0, q1, t, out, need: str) -> np.ndarray:
+    o = _lerp_fast(kernel, q0, q1, t, need) if out is None else None
     if o is not None:
         return o
     a = as_quat(q0, "q0")
@@ -65,13 +65,13 @@ def _lerp(op: int, q0, q1, t, out, need: str) -> np.ndarray:
     t2 = spread(tt, bshape, dt, 0)
     if a2.flags.c_contiguous and b2.flags.c_contiguous and not t2.flags.c_contiguous:
         t2 = np.ascontiguousarray(t2)  # a broadcast t: full batches still take the flat form
-    bad = rows(_k.lerp_strided, n, (a2, b2, t2), target, op, cost=COST_SLERP)
+    bad = rows(kernel, n, (a2, b2, t2), target, cost=COST_SLERP)
     if bad:
         raise_first_bad(((a, "q0", 4), (b, "q1", 4), (tt, "t", 0)), need)
     return finish_out(o, fo, target)
 
 
-def _lerp_fast(op: int, q0, q1, t, need: str):
+def _lerp_fast(kernel, q0, q1, t, need: str):
     """The common call without broadcasting: C-contiguous ``(n, 4)``, ``(n, 4)`` and
     ``(n,)`` ndarrays of one float dtype; None for anything else. The general path costs
     ~35 us a call in NumPy broadcasting helpers (three ``broadcast_to``), more than the
@@ -88,7 +88,7 @@ def _lerp_fast(op: int, q0, q1, t, need: str):
         return None
     n = s[0]
     o = np.empty((n, 4), dt)
-    if n and rows(_k.lerp_strided, n, (q0, q1, t), o, op, cost=COST_SLERP):
+    if n and rows(kernel, n, (q0, q1, t), o, cost=COST_SLERP):
         raise_first_bad(((q0, "q0", 4), (q1, "q1", 4), (t, "t", 0)), need)
     return o
 
@@ -127,7 +127,7 @@ def slerp(q0, q1, t, out: np.ndarray | None = None) -> np.ndarray:
     >>> slerp([0.0, 0, 0, 1], qz90, np.linspace(0, 1, 5)).shape
     (5, 4)
     """
-    return _lerp(_k.SLERP, q0, q1, t, out, "slerp")
+    return _lerp(_k.slerp_strided, q0, q1, t, out, "slerp")
 
 
 def nlerp(q0, q1, t, out: np.ndarray | None = None) -> np.ndarray:
@@ -155,7 +155,7 @@ def nlerp(q0, q1, t, out: np.ndarray | None = None) -> np.ndarray:
     >>> np.round(nlerp([0.0, 0, 0, 1], qz90, 0.5), 6)          # the midpoint agrees
     array([0.      , 0.      , 0.382683, 0.92388 ])
     """
-    return _lerp(_k.NLERP, q0, q1, t, out, "nlerp")
+    return _lerp(_k.nlerp_strided, q0, q1, t, out, "nlerp")
 
 
 def squad(q0, q1, s0, s1, t) -> np.ndarray:

@@ -224,18 +224,25 @@ def nlerp_fast(a, b, t):
 
 
 @inline
+def nlerp_exact(a, b, t):
+    """Shortest-path normalised lerp of any rotations and any finite ``t``:
+    ``(result, valid)`` (divides by the norms)."""
+    p, q, ok = prep_pair(a, b)
+    T = type(p[0])
+    tt = T(t)
+    u = T(1.0) - tt
+    r = unit_or_scaled(
+        (u * p[0] + tt * q[0], u * p[1] + tt * q[1], u * p[2] + tt * q[2], u * p[3] + tt * q[3])
+    )
+    return r, ok & (tt - tt == T(0.0))
+
+
+@inline
 def nlerp4(a, b, t):
     """Shortest-path normalised lerp of two rotations and whether the inputs were valid."""
     r, ok, near = nlerp_fast(a, b, t)
     if not near:
-        p, q, ok = prep_pair(a, b)
-        T = type(p[0])
-        tt = T(t)
-        u = T(1.0) - tt
-        r = unit_or_scaled(
-            (u * p[0] + tt * q[0], u * p[1] + tt * q[1], u * p[2] + tt * q[2], u * p[3] + tt * q[3])
-        )
-        ok = ok & (tt - tt == T(0.0))
+        r, ok = nlerp_exact(a, b, t)
     return r, ok
 
 
@@ -253,3 +260,15 @@ def slerp_call(a, b, t):
 def nlerp_call(a, b, t):
     """:func:`nlerp4` as a function call: ``(result, inputs valid)``."""
     return nlerp4(a, b, t)
+
+
+@scalar
+def slerp_exact_call(a, b, t):
+    """:func:`slerp_exact` as a function call, for the elements a fast path left."""
+    return slerp_exact(a, b, t)
+
+
+@scalar
+def nlerp_exact_call(a, b, t):
+    """:func:`nlerp_exact` as a function call, for the elements a fast path left."""
+    return nlerp_exact(a, b, t)

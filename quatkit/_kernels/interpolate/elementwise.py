@@ -16,11 +16,14 @@ from numba import prange
 from .._jit import batch, flat_twin, scalar, serial
 from .._layout import put4, row4
 from .._scalar import finite4, qexp, qmul, valid_rotation
-from ._slerp import nlerp_call, nlerp_fast, slerp_call, slerp_fast
-
-SLERP = 0
-NLERP = 1
-
+from ._slerp import (
+    nlerp_call,
+    nlerp_exact_call,
+    nlerp_fast,
+    slerp_call,
+    slerp_exact_call,
+    slerp_fast,
+)
 
 # Work is split into chunks: the prange loop hands out chunks to threads and each chunk
 # is a plain serial loop. This keeps numba's parallel transform away from the tuple code
@@ -31,6 +34,10 @@ CHUNK = 2048
 @scalar
 def chunks(n):
     return (n + CHUNK - 1) // CHUNK
+
+
+# Slerp and nlerp are separate kernels, not one kernel with a method argument: a call
+# compiles only the method it uses.
 
 
 @serial
@@ -49,7 +56,14 @@ def _slerp_flat(af, bf, t, of):
         of[j + 2] = r[2]
         of[j + 3] = r[3]
         flags[i] = (0 if ok else 1) + (0 if fast else 2)
-    return _settle(af, bf, t, of, flags, SLERP)
+    # the elements the fast path did not cover (inputs far from unit, t outside [0, 1]:
+    # rare) by the path that covers any input
+    bad = 0
+    for i in range(t.shape[0]):
+        bad += flags[i] & 1
+        if flags[i] & 2:
+            _put_flat(of, i, slerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
+    return bad
 
 
 @serial
@@ -65,65 +79,80 @@ def _nlerp_flat(af, bf, t, of):
         of[j + 2] = r[2]
         of[j + 3] = r[3]
         flags[i] = (0 if ok else 1) + (0 if fast else 2)
-    return _settle(af, bf, t, of, flags, NLERP)
-
-
-@serial
-def _settle(af, bf, t, of, flags, op):
-    """Redo the elements the fast path did not cover (inputs far from unit, t outside
-    [0, 1]: rare) by the path that covers any input; return the number of bad ones."""
     bad = 0
     for i in range(t.shape[0]):
-        f = flags[i]
-        bad += f & 1
-        if f & 2:
-            j = 4 * i
-            p = (af[j], af[j + 1], af[j + 2], af[j + 3])
-            q = (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
-            r = slerp_call(p, q, t[i])[0] if op == SLERP else nlerp_call(p, q, t[i])[0]
-            of[j] = r[0]
-            of[j + 1] = r[1]
-            of[j + 2] = r[2]
-            of[j + 3] = r[3]
+        bad += flags[i] & 1
+        if flags[i] & 2:
+            _put_flat(of, i, nlerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
     return bad
 
 
+@scalar
+def _flat4(f, i):
+    j = 4 * i
+    return (f[j], f[j + 1], f[j + 2], f[j + 3])
+
+
+@scalar
+def _put_flat(of, i, r):
+    j = 4 * i
+    of[j] = r[0]
+    of[j + 1] = r[1]
+    of[j + 2] = r[2]
+    of[j + 3] = r[3]
+
+
 @batch
-def lerp_pairs(af, bf, t, of, op):
-    """``out[i] = slerp(a[i], b[i], t[i])`` (op 0) or ``nlerp`` (op 1) of full batches
-    given flat (the ``(4 n,)`` views of C-contiguous arrays, ``t`` contiguous)."""
+def slerp_pairs(af, bf, t, of):
+    """``out[i] = slerp(a[i], b[i], t[i])`` of full batches given flat (the ``(4 n,)``
+    views of C-contiguous arrays, ``t`` contiguous)."""
     n = t.shape[0]
     bad = 0
     for c in prange(chunks(n)):
         lo = c * CHUNK
         hi = min(n, lo + CHUNK)
-        if op == SLERP:
-            bad += _slerp_flat(
-                af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi]
-            )
-        else:
-            bad += _nlerp_flat(
-                af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi]
-            )
+        bad += _slerp_flat(af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi])
     return bad
 
 
 @batch
-def lerp_strided(a, b, t, out, op):
-    """``out[i] = slerp(a[i], b[i], t[i])`` (op 0) or ``nlerp`` (op 1) for any 2-D views
-    (zero strides where broadcast). Full batches go through :func:`lerp_pairs`, whose
-    loop vectorises (``pytest benchmarks/bench_interpolate.py``)."""
+def nlerp_pairs(af, bf, t, of):
+    """:func:`slerp_pairs` for nlerp."""
+    n = t.shape[0]
+    bad = 0
+    for c in prange(chunks(n)):
+        lo = c * CHUNK
+        hi = min(n, lo + CHUNK)
+        bad += _nlerp_flat(af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi])
+    return bad
+
+
+@batch
+def slerp_strided(a, b, t, out):
+    """``out[i] = slerp(a[i], b[i], t[i])`` for any 2-D views (zero strides where
+    broadcast). Full batches go through :func:`slerp_pairs`, whose loop vectorises
+    (``pytest benchmarks/bench_interpolate.py``)."""
     bad = 0
     for i in prange(out.shape[0]):
-        p = row4(a, i)
-        q = row4(b, i)
-        r, ok = slerp_call(p, q, t[i]) if op == SLERP else nlerp_call(p, q, t[i])
+        r, ok = slerp_call(row4(a, i), row4(b, i), t[i])
         put4(out, i, r)
         bad += 0 if ok else 1
     return bad
 
 
-flat_twin(lerp_strided, lerp_pairs, min_rows=0, streams=False)
+@batch
+def nlerp_strided(a, b, t, out):
+    """:func:`slerp_strided` for nlerp (full batches: :func:`nlerp_pairs`)."""
+    bad = 0
+    for i in prange(out.shape[0]):
+        r, ok = nlerp_call(row4(a, i), row4(b, i), t[i])
+        put4(out, i, r)
+        bad += 0 if ok else 1
+    return bad
+
+
+flat_twin(slerp_strided, slerp_pairs, min_rows=0, streams=False)
+flat_twin(nlerp_strided, nlerp_pairs, min_rows=0, streams=False)
 
 
 @batch
