@@ -73,6 +73,8 @@ def _cases(B, n: int):
         "log": lambda k: k.log(q),
         "slerp": lambda k: k.slerp(q, p, t),
         "nlerp": lambda k: k.nlerp(q, p, t),
+        "slerp from one": lambda k: k.slerp(q[0], p, t),  # broadcast: the strided kernel
+        "squad": lambda k: k.squad(q, p, p, q, t),
         "sample_slerp": lambda k: k.sample_tracks([keys], [kt], at),
         "rotate f32": lambda k: k.rotate(q32, v32),
         "multiply f32": lambda k: k.multiply(q32, q32),

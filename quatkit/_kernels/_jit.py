@@ -28,7 +28,8 @@ import types
 import numba
 
 __all__ = [
-    "CACHE", "PARALLEL_THRESHOLD", "STREAM_BYTES", "scalar", "inline", "batch", "serial",
+    "CACHE", "PARALLEL_THRESHOLD", "STREAM_BYTES", "scalar", "inline", "called", "batch",
+    "serial",
     "BatchKernel", "FlatTwin", "flat_twin",
 ]  # fmt: skip
 
@@ -90,8 +91,38 @@ def inline(fn):
     """Scalar helper inlined into its caller at numba's IR level. LLVM vectorises a batch
     loop only when its body has no calls left, and a plain :func:`scalar` helper is still
     a call when the vectoriser runs; straight-line math helpers that loops should
-    vectorise use this instead."""
-    return numba.njit(inline="always", **_COMMON)(fn)
+    vectorise use this instead. Loops that stay scalar anyway call :func:`called`
+    twins instead, which cost no IR inlining."""
+    d = numba.njit(inline="always", **_COMMON)(fn)
+    _INLINE[d] = fn
+    return d
+
+
+_INLINE: dict = {}  # inline dispatcher -> its Python function
+_CALLED: dict = {}  # inline dispatcher -> its called twin
+
+
+def called(helper, name: str | None = None):
+    """A :func:`scalar` twin of the :func:`inline` helper ``helper`` in which every inline
+    helper it uses is, in turn, a called twin: one compiled function per helper, left to
+    LLVM to inline, where the inline form re-inlines the whole tree at numba's IR level
+    into each caller (seconds of compile time for slerp). For loops that do not vectorise
+    anyway; make twins after the helper's module has defined everything it uses."""
+    twin = _CALLED.get(helper)
+    if twin is not None:
+        return twin
+    fn = _INLINE[helper]
+    env = dict(fn.__globals__)
+    for ref in fn.__code__.co_names:
+        value = env.get(ref)
+        if isinstance(value, numba.core.registry.CPUDispatcher) and value in _INLINE:
+            env[ref] = called(value)
+    clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
+    clone.__qualname__ = name or f"{fn.__qualname__}__called"
+    clone.__doc__ = fn.__doc__
+    clone.__module__ = fn.__module__
+    twin = _CALLED[helper] = scalar(clone)
+    return twin
 
 
 def serial(fn):

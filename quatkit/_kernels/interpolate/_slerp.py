@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import inline, scalar
+from .._jit import called, inline
 from .._mathfn import atan_poly, sin_poly
 
 # How far ‖q‖² may be from 1 for the fast path: 1/√(1+δ) by its series to δ³ is then
@@ -246,29 +246,11 @@ def nlerp4(a, b, t):
     return r, ok
 
 
-# Compiled (not inlined) forms for scalar loops: inlining the whole of slerp into every
-# loop that does not vectorise anyway would only cost compile time.
+# Called (not inlined) forms for scalar loops: inlining the whole of slerp into every
+# loop that does not vectorise anyway would only cost compile time. Each is one compiled
+# function per helper (``quatkit._kernels._jit.called``), left to LLVM to inline.
 
-
-@scalar
-def slerp_call(a, b, t):
-    """:func:`slerp4` as a function call: ``(result, inputs valid)``."""
-    return slerp4(a, b, t)
-
-
-@scalar
-def nlerp_call(a, b, t):
-    """:func:`nlerp4` as a function call: ``(result, inputs valid)``."""
-    return nlerp4(a, b, t)
-
-
-@scalar
-def slerp_exact_call(a, b, t):
-    """:func:`slerp_exact` as a function call, for the elements a fast path left."""
-    return slerp_exact(a, b, t)
-
-
-@scalar
-def nlerp_exact_call(a, b, t):
-    """:func:`nlerp_exact` as a function call, for the elements a fast path left."""
-    return nlerp_exact(a, b, t)
+slerp_call = called(slerp4, "slerp_call")  # (result, inputs valid)
+nlerp_call = called(nlerp4, "nlerp_call")
+slerp_exact_call = called(slerp_exact, "slerp_exact_call")  # for what a fast path left
+nlerp_exact_call = called(nlerp_exact, "nlerp_exact_call")

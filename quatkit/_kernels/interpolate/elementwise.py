@@ -56,14 +56,7 @@ def _slerp_flat(af, bf, t, of):
         of[j + 2] = r[2]
         of[j + 3] = r[3]
         flags[i] = (0 if ok else 1) + (0 if fast else 2)
-    # the elements the fast path did not cover (inputs far from unit, t outside [0, 1]:
-    # rare) by the path that covers any input
-    bad = 0
-    for i in range(t.shape[0]):
-        bad += flags[i] & 1
-        if flags[i] & 2:
-            _put_flat(of, i, slerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
-    return bad
+    return _redo_slerp(af, bf, t, of, flags)
 
 
 @serial
@@ -79,11 +72,44 @@ def _nlerp_flat(af, bf, t, of):
         of[j + 2] = r[2]
         of[j + 3] = r[3]
         flags[i] = (0 if ok else 1) + (0 if fast else 2)
+    return _redo_nlerp(af, bf, t, of, flags)
+
+
+# The elements a fast path did not cover (inputs far from unit, t outside [0, 1]: rare),
+# by the path that covers any input; each returns the number of bad elements. The flags
+# are counted first and the redo loop runs only when some element needs it: LLVM
+# if-converts that loop once the exact path is inlined into it, computing the exact path
+# for every element (nlerp 1.7× slower at 10**5 when it always ran).
+
+
+@serial
+def _tally(flags):
+    """``(elements flagged bad, elements flagged for the exact path)``."""
     bad = 0
-    for i in range(t.shape[0]):
+    redo = 0
+    for i in range(flags.shape[0]):
         bad += flags[i] & 1
-        if flags[i] & 2:
-            _put_flat(of, i, nlerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
+        redo += (flags[i] >> 1) & 1
+    return bad, redo
+
+
+@serial
+def _redo_slerp(af, bf, t, of, flags):
+    bad, redo = _tally(flags)
+    if redo:
+        for i in range(t.shape[0]):
+            if flags[i] & 2:
+                _put_flat(of, i, slerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
+    return bad
+
+
+@serial
+def _redo_nlerp(af, bf, t, of, flags):
+    bad, redo = _tally(flags)
+    if redo:
+        for i in range(t.shape[0]):
+            if flags[i] & 2:
+                _put_flat(of, i, nlerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
     return bad
 
 
