@@ -140,8 +140,14 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
     m = np.empty((1, 3, 3), dt)
-    top = float(np.abs(q).max())
-    if 0.0 < top < np.inf:  # an exact power-of-two scaling: norms of 1e-200 or 1e200 work
+    x, y, z, w = q.reshape(4).tolist()
+    top = max(abs(x), abs(y), abs(z), abs(w))
+    # an exact power-of-two scaling, so that norms of 1e-200 or 1e200 work; between these
+    # bounds the squared norm neither overflows nor underflows, and scaling by a power of
+    # two would not change a bit of the matrix, so it is skipped (3 of the 10 us of a
+    # one-quaternion rotate of 1000 vectors)
+    lo, hi = (1e-60, 1e60) if q.dtype == np.float64 else (1e-8, 1e8)
+    if 0.0 < top < np.inf and not (lo < top < hi):
         q = np.ldexp(q, -np.frexp(top)[1]).astype(q.dtype)
     if run(_k.to_matrix, 1, q.reshape(1, 4), m, None):
         raise_bad_quat(q, "q")
