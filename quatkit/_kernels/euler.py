@@ -72,11 +72,6 @@ def from_euler(angles, axes, intrinsic, scale, out):
     return bad
 
 
-@inline
-def _elem(ax, s, c):
-    return (s if ax == 0 else 0.0, s if ax == 1 else 0.0, s if ax == 2 else 0.0, c)
-
-
 @scalar
 def _halves3(angles, half, h):
     """The first loop of :func:`from_euler` for three angles a row, unrolled and without
@@ -99,28 +94,35 @@ def _halves3(angles, half, h):
 
 @scalar
 def _compose3(sn, cs, a0, a1, a2, intrinsic, out):
-    """The loop of :func:`from_euler` for three axes, unrolled, one loop per order (the
-    same products in the same order, so the same bits; the loop over a run-time number
-    of axes kept the block scalar)."""
-    one = (0.0, 0.0, 0.0, 1.0)
-    if intrinsic:
-        for i in range(out.shape[0]):
-            q = qmul(one, _elem(a0, sn[3 * i], cs[3 * i]))
-            q = qmul(q, _elem(a1, sn[3 * i + 1], cs[3 * i + 1]))
-            q = qmul(q, _elem(a2, sn[3 * i + 2], cs[3 * i + 2]))
-            out[i, 0] = q[0]
-            out[i, 1] = q[1]
-            out[i, 2] = q[2]
-            out[i, 3] = q[3]
-    else:
-        for i in range(out.shape[0]):
-            q = qmul(_elem(a0, sn[3 * i], cs[3 * i]), one)
-            q = qmul(_elem(a1, sn[3 * i + 1], cs[3 * i + 1]), q)
-            q = qmul(_elem(a2, sn[3 * i + 2], cs[3 * i + 2]), q)
-            out[i, 0] = q[0]
-            out[i, 1] = q[1]
-            out[i, 2] = q[2]
-            out[i, 3] = q[3]
+    """The loop of :func:`from_euler` for three axes: ``e0 ⊗ e1 ⊗ e2`` (intrinsic) or
+    ``e2 ⊗ e1 ⊗ e0`` in closed form, ``e_j`` the half-angle quaternion about axis
+    ``a_j``. The products of the general loop without its terms that are zero, so the
+    same values (`benchmarks/TUNING.md`, "from_euler closed form"); the axis order enters
+    as the sign of ``e_a0 × e_a1`` and as selects that place the components."""
+    even = (a1 - a0) % 3 == 1  # e_a0 × e_a1 = +e_k, k the third axis
+    sg = 1.0 if even == intrinsic else -1.0  # the reversed product flips every cross term
+    proper = a0 == a2
+    for i in range(out.shape[0]):
+        s0, s1, s2 = sn[3 * i], sn[3 * i + 1], sn[3 * i + 2]
+        c0, c1, c2 = cs[3 * i], cs[3 * i + 1], cs[3 * i + 2]
+        pw = c0 * c1  # e0 e1 (either order): w, a0, a1 and k components
+        pi = s0 * c1
+        pj = c0 * s1
+        pk = sg * (s0 * s1)
+        if proper:  # then e_a0 again
+            qw = pw * c2 - pi * s2
+            qi = pi * c2 + pw * s2
+            qj = pj * c2 + sg * (pk * s2)
+            qk = pk * c2 - sg * (pj * s2)
+        else:  # then e_k
+            qw = pw * c2 - pk * s2
+            qi = pi * c2 + sg * (pj * s2)
+            qj = pj * c2 - sg * (pi * s2)
+            qk = pw * s2 + pk * c2
+        out[i, 0] = qi if a0 == 0 else (qj if a1 == 0 else qk)
+        out[i, 1] = qi if a0 == 1 else (qj if a1 == 1 else qk)
+        out[i, 2] = qi if a0 == 2 else (qj if a1 == 2 else qk)
+        out[i, 3] = qw
 
 
 @inline
