@@ -116,6 +116,103 @@ def inverse(a, out):
     return bad
 
 
+# Flat forms of the element-wise unary kernels (see multiply_pairs): indexed from 0 over
+# the (4 n,) views of C-contiguous batches, so that the loops vectorise, in float32 too
+# (the 2-D loops stay scalar: `benchmarks/bench_plainloop.py` measured float32 no faster
+# than float64 at 10**7). The same operations in the same order as the 2-D kernels, so
+# the same bits.
+
+
+@scalar
+def _conjugate_block(af, of, stream):
+    bad = 0
+    for n in range(of.shape[0] // 4):
+        j = 4 * n
+        p = (af[j], af[j + 1], af[j + 2], af[j + 3])
+        bad += 0 if finite4(p) else 1
+        put(of, j, -p[0], stream)
+        put(of, j + 1, -p[1], stream)
+        put(of, j + 2, -p[2], stream)
+        put(of, j + 3, p[3], stream)
+    fence(stream)
+    return bad
+
+
+@batch
+def conjugate_pairs(af, of, stream):
+    """:func:`conjugate` of a full batch given flat."""
+    total = of.shape[0] // 4
+    bad = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = 4 * blk * BLOCK
+        hi = 4 * min(total, blk * BLOCK + BLOCK)
+        bad += _conjugate_block(af[lo:hi], of[lo:hi], stream)
+    return bad
+
+
+@scalar
+def _inverse_block(af, of, stream):
+    bad = 0
+    for n in range(of.shape[0] // 4):
+        j = 4 * n
+        x, y, z, w = af[j], af[j + 1], af[j + 2], af[j + 3]
+        n2 = x * x + y * y + z * z + w * w
+        bad += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
+        put(of, j, -x / n2, stream)
+        put(of, j + 1, -y / n2, stream)
+        put(of, j + 2, -z / n2, stream)
+        put(of, j + 3, w / n2, stream)
+    fence(stream)
+    return bad
+
+
+@batch
+def inverse_pairs(af, of, stream):
+    """:func:`inverse` of a full batch given flat."""
+    total = of.shape[0] // 4
+    bad = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = 4 * blk * BLOCK
+        hi = 4 * min(total, blk * BLOCK + BLOCK)
+        bad += _inverse_block(af[lo:hi], of[lo:hi], stream)
+    return bad
+
+
+@scalar
+def _normalize_block(af, of, stream):
+    """The common case in one vectorised pass; rows whose squares under- or overflow
+    (counted first: LLVM would if-convert a loop that always ran) again by the 2-D
+    kernel's scaled path."""
+    far = 0
+    for n in range(of.shape[0] // 4):
+        j = 4 * n
+        x, y, z, w = af[j], af[j + 1], af[j + 2], af[j + 3]
+        n2 = x * x + y * y + z * z + w * w
+        far += 0 if (n2 > 1e-30) & (n2 < 1e30) else 1
+        k = 1.0 / math.sqrt(n2)
+        put(of, j, x * k, stream)
+        put(of, j + 1, y * k, stream)
+        put(of, j + 2, z * k, stream)
+        put(of, j + 3, w * k, stream)
+    fence(stream)
+    if far == 0:
+        return 0
+    m = of.shape[0] // 4
+    return _normalize_rows(af.reshape(m, 4), of.reshape(m, 4))
+
+
+@batch
+def normalize_pairs(af, of, stream):
+    """:func:`normalize` of a full batch given flat."""
+    total = of.shape[0] // 4
+    bad = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = 4 * blk * BLOCK
+        hi = 4 * min(total, blk * BLOCK + BLOCK)
+        bad += _normalize_block(af[lo:hi], of[lo:hi], stream)
+    return bad
+
+
 @batch
 def norm(a, out):
     bad = 0
@@ -154,6 +251,14 @@ def normalize(a, out):
         out[i, 2] = z * k
         out[i, 3] = w * k
     return bad
+
+
+_normalize_rows = normalize.serial  # the scaled path of _normalize_block
+
+# flat from 64 rows on, as multiply
+flat_twin(conjugate, conjugate_pairs, min_rows=64)
+flat_twin(inverse, inverse_pairs, min_rows=64)
+flat_twin(normalize, normalize_pairs, min_rows=64)
 
 
 @batch

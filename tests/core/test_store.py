@@ -224,3 +224,47 @@ def test_no_streaming_when_the_output_starts_just_after_an_input_modulo_4k(strea
         assert _store.stream_flag(out.nbytes, out, (a,)) is want, delta
     assert _store.stream_flag(nbytes - 1, buf[:10], (a,)) is None  # too small anyway
     assert _store.stream_flag(nbytes) is True  # no arrays given: size alone
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("name", ["conjugate", "inverse", "normalize"])
+def test_flat_unary_kernels_have_the_bits_of_the_row_kernels(name, dtype):
+    # full C-contiguous batches from 64 rows go through the flat twin; a strided view of
+    # the same rows through the 2-D kernel: one result, whatever the path
+    from quatkit._kernels import algebra as A
+
+    q = (qk.random(N, rng=21) * np.random.default_rng(22).uniform(0.5, 2.0, (N, 1))).astype(dtype)
+    q[5] *= 1e-20  # squares underflow (float64) / scaled path (normalize)
+    q[1500] *= 1e20
+    q[N - 1] *= 1e-3
+    rows = np.empty_like(q)
+    bad = getattr(A, name).serial(q, rows)
+    flat = np.empty(4 * N, dtype)
+    assert getattr(A, f"{name}_pairs").parallel(q.reshape(-1), flat, None) == bad
+    np.testing.assert_array_equal(flat.reshape(N, 4), rows)
+    fn = getattr(qk, name)
+    wide = np.empty((N, 8), dtype)
+    wide[:, ::2] = q  # a strided view: the 2-D kernel
+    if bad:  # float32 squares of 1e20 overflow: refused, by either path
+        assert name == "inverse" and dtype == np.float32
+        for arg in (q, wide[:, ::2]):
+            with pytest.raises(ValueError, match="`q`"):
+                fn(arg)
+        return
+    np.testing.assert_array_equal(fn(q), rows)
+    np.testing.assert_array_equal(fn(wide[:, ::2]), rows)
+    assert np.array_equal(np.signbit(fn(q)), np.signbit(rows))
+
+
+@pytest.mark.parametrize("name", ["conjugate", "inverse", "normalize"])
+def test_flat_unary_kernels_name_the_first_bad_row(name):
+    q = qk.random(N, rng=23)
+    q[N - 7] = np.nan
+    q[N - 3] = np.nan
+    with pytest.raises(ValueError, match=rf"`q`.*first at index {N - 7}"):
+        getattr(qk, name)(q)
+    if name != "conjugate":  # a zero quaternion has a conjugate, no inverse or direction
+        q = qk.random(N, rng=24)
+        q[N - 2] = 0.0
+        with pytest.raises(ValueError, match=rf"`q`.*first at index {N - 2}"):
+            getattr(qk, name)(q)
