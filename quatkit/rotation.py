@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from ._dispatch import fast_pair, rows2, run, run_binary, run_unary, small_rows, stream
+from ._dispatch import fast_pair, rows, rows2, run, run_binary, run_unary, small_rows, stream
 from ._kernels import rotation as _k
 from ._validate import (
     F32,
@@ -129,7 +129,7 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
             m = np.ascontiguousarray(m.T)
         z = _k.NO_SHIFT
         # ``v`` read-only, as the point-cloud paths pass it: one specialisation for both
-        if run(_k.rotate_one, n, m, z, z, False, readonly(v), out, stream(out, (v,))):
+        if rows(_k.rotate_one, n, (readonly(v),), out, stream(out, (v,)), lead=(m, z, z, False)):
             raise_nonfinite(vr, "v")
         return
     sign = -1.0 if inverse else 1.0

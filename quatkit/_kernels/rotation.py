@@ -178,6 +178,54 @@ def rotate_one(m, c, d, shift, v, out, stream):
 NO_SHIFT = (0.0, 0.0, 0.0)
 
 
+@scalar
+def _rotate_one_block(m, c, d, shift, vf, of, stream):
+    """One block of :func:`rotate_one_flat`, indexed from 0 (so that LLVM vectorises)."""
+    m00, m01, m02 = m[0, 0], m[0, 1], m[0, 2]
+    m10, m11, m12 = m[1, 0], m[1, 1], m[1, 2]
+    m20, m21, m22 = m[2, 0], m[2, 1], m[2, 2]
+    nv = 0
+    if shift:
+        for i in range(of.shape[0] // 3):
+            j = 3 * i
+            x, y, z = vf[j], vf[j + 1], vf[j + 2]
+            nv += 0 if finite3((x, y, z)) else 1
+            x, y, z = x - c[0], y - c[1], z - c[2]
+            put(of, j, (m00 * x + m01 * y + m02 * z) + d[0], stream)
+            put(of, j + 1, (m10 * x + m11 * y + m12 * z) + d[1], stream)
+            put(of, j + 2, (m20 * x + m21 * y + m22 * z) + d[2], stream)
+    else:
+        for i in range(of.shape[0] // 3):
+            j = 3 * i
+            x, y, z = vf[j], vf[j + 1], vf[j + 2]
+            nv += 0 if finite3((x, y, z)) else 1
+            put(of, j, m00 * x + m01 * y + m02 * z, stream)
+            put(of, j + 1, m10 * x + m11 * y + m12 * z, stream)
+            put(of, j + 2, m20 * x + m21 * y + m22 * z, stream)
+    fence(stream)
+    return nv
+
+
+@batch
+def rotate_one_flat(m, c, d, shift, vf, of, stream):
+    """:func:`rotate_one` of a full batch given flat (the ``(3 n,)`` views of
+    C-contiguous ``v`` and ``out``): the same products, so the same bits, in a loop that
+    vectorises (the 2-D loop stays scalar: float32 ran no faster than float64)."""
+    total = of.shape[0] // 3
+    badv = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = 3 * blk * BLOCK
+        hi = 3 * min(total, blk * BLOCK + BLOCK)
+        badv += _rotate_one_block(m, c, d, shift, vf[lo:hi], of[lo:hi], stream)
+    return badv
+
+
+# One thread, 10**4 to 10**7 points, faster than the 2-D kernel at every size in both
+# precisions on the Intel Xeon (benchmarks/TUNING.md); ``stream`` is passed by the
+# caller to either form.
+flat_twin(rotate_one, rotate_one_flat, min_rows=64, streams=False)
+
+
 @batch
 def to_matrix(q, out, stream):
     total = out.shape[0]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._dispatch import run, stream
+from .._dispatch import rows, stream
 from .._kernels import rotation as _k
 from .._validate import F64, as_float, as_last, prepare_out, raise_bad_quat, readonly, shape_text
 from ._options import DEFAULT_CHUNK
@@ -66,16 +66,13 @@ class Plan:
         # one kernel specialisation for both
         nt = stream(dst, (src,))
         return int(
-            run(
+            rows(
                 _k.rotate_one,
                 n,
-                self.matrix,
-                c3,
-                d3,
-                shift,
-                readonly(src),
+                (readonly(src),),
                 dst,
                 nt,
+                lead=(self.matrix, c3, d3, shift),
                 threads=parallel,
             )
         )
@@ -88,8 +85,9 @@ class Plan:
         z = _k.NO_SHIFT
         nt = stream(dst, (src,))
         return int(
-            run(
-                _k.rotate_one, n, self.matrix, z, z, False, readonly(src), dst, nt, threads=parallel
+            rows(
+                _k.rotate_one, n, (readonly(src),), dst, nt, lead=(self.matrix, z, z, False),
+                threads=parallel,
             )
         )
 

@@ -99,7 +99,8 @@ def apply(q: np.ndarray, v: np.ndarray, inverse: bool):
         m = np.ascontiguousarray(m[0].T) if inverse else m[0]
         o2 = _rows(out, 3)
         z = _kr.NO_SHIFT
-        run(_kr.rotate_one, n, m, z, z, False, readonly(_rows(v, 3)), o2, stream(o2, (v,)))
+        vr = readonly(_rows(v, 3))
+        rows(_kr.rotate_one, n, (vr,), o2, stream(o2, (v,)), lead=(m, z, z, False))
         return out
     bp = broadcast_pair(q, v, 4, 3)
     if bp is None:

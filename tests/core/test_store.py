@@ -268,3 +268,29 @@ def test_flat_unary_kernels_name_the_first_bad_row(name):
         q[N - 2] = 0.0
         with pytest.raises(ValueError, match=rf"`q`.*first at index {N - 2}"):
             getattr(qk, name)(q)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("shift", [False, True])
+def test_flat_rotate_one_kernel_has_the_bits_of_the_row_kernel(dtype, shift):
+    # one matrix, many points: full C-contiguous batches from 64 rows take the flat twin
+    # (point clouds shift by a pivot and a translation in the same pass)
+    from quatkit._kernels import rotation as K
+
+    m = qk.to_matrix(qk.random(1, rng=25)[0]).astype(dtype)
+    v = np.random.default_rng(26).normal(size=(N, 3)).astype(dtype)
+    v[N - 5, 2] = np.inf
+    c, d = ((0.5, -1.0, 2.0), (3.0, 0.25, -7.0)) if shift else (K.NO_SHIFT, K.NO_SHIFT)
+    rows = np.empty_like(v)
+    bad = K.rotate_one.serial(m, c, d, shift, v, rows, None)
+    assert bad == 1
+    for stream in (None, True):
+        flat = np.empty(3 * N, dtype)
+        assert K.rotate_one_flat.parallel(m, c, d, shift, v.reshape(-1), flat, stream) == bad
+        np.testing.assert_array_equal(flat.reshape(N, 3), rows)
+    v[N - 5, 2] = 1.0
+    q = qk.from_matrix(m.astype(np.float64))
+    wide = np.empty((N, 6), dtype)
+    wide[:, ::2] = v  # a strided view: the 2-D kernel
+    qd = q.astype(dtype)
+    np.testing.assert_array_equal(qk.rotate(qd, v), qk.rotate(qd, wide[:, ::2]))
