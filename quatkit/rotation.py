@@ -258,7 +258,7 @@ def to_matrix(q, out=None) -> np.ndarray:
     n = qa.size // 4
     if n:
         target = fo if fo is not None else np.empty((n, 3, 3), qa.dtype)
-        if run(_k.to_matrix, n, qa.reshape(-1, 4), target, stream(target, (qa,))):
+        if rows(_k.to_matrix, n, (qa.reshape(-1, 4),), target, stream(target, (qa,))):
             raise_bad_quat(qa, "q")
         finish_out(o, fo, target)
     return o

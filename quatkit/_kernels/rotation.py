@@ -255,6 +255,49 @@ def to_matrix(q, out, stream):
     return bad
 
 
+@scalar
+def _to_matrix_block(qf, of, stream):
+    """One block of :func:`to_matrix_flat`, indexed from 0 (so that LLVM vectorises)."""
+    nb = 0
+    for i in range(qf.shape[0] // 4):
+        j = 4 * i
+        k = 9 * i
+        x, y, z, w = qf[j], qf[j + 1], qf[j + 2], qf[j + 3]
+        n2 = x * x + y * y + z * z + w * w
+        nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
+        s = 2.0 / n2
+        xx, yy, zz = s * x * x, s * y * y, s * z * z
+        xy, xz, yz = s * x * y, s * x * z, s * y * z
+        wx, wy, wz = s * w * x, s * w * y, s * w * z
+        put(of, k, 1.0 - (yy + zz), stream)
+        put(of, k + 1, xy - wz, stream)
+        put(of, k + 2, xz + wy, stream)
+        put(of, k + 3, xy + wz, stream)
+        put(of, k + 4, 1.0 - (xx + zz), stream)
+        put(of, k + 5, yz - wx, stream)
+        put(of, k + 6, xz - wy, stream)
+        put(of, k + 7, yz + wx, stream)
+        put(of, k + 8, 1.0 - (xx + yy), stream)
+    fence(stream)
+    return nb
+
+
+@batch
+def to_matrix_flat(qf, of, stream):
+    """:func:`to_matrix` of a full batch given flat (``(4 n,)`` in, ``(9 n,)`` out): the
+    same products, so the same bits, in a loop that vectorises."""
+    total = qf.shape[0] // 4
+    bad = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        bad += _to_matrix_block(qf[4 * lo : 4 * hi], of[9 * lo : 9 * hi], stream)
+    return bad
+
+
+flat_twin(to_matrix, to_matrix_flat, min_rows=64, streams=False)
+
+
 @batch
 def from_matrix(m, out, flags, check, atol):
     """Shepperd's method with scipy's branch choice (largest of m00, m11, m22, trace).

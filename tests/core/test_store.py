@@ -294,3 +294,24 @@ def test_flat_rotate_one_kernel_has_the_bits_of_the_row_kernel(dtype, shift):
     wide[:, ::2] = v  # a strided view: the 2-D kernel
     qd = q.astype(dtype)
     np.testing.assert_array_equal(qk.rotate(qd, v), qk.rotate(qd, wide[:, ::2]))
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_flat_to_matrix_kernel_has_the_bits_of_the_row_kernel(dtype):
+    from quatkit._kernels import rotation as K
+
+    q = (qk.random(N, rng=27) * 1.7).astype(dtype)
+    q[N - 9] = 0.0
+    rows = np.empty((N, 3, 3), dtype)
+    bad = K.to_matrix.serial(q, rows, None)
+    assert bad == 1
+    for stream in (None, True):
+        flat = np.empty(9 * N, dtype)
+        assert K.to_matrix_flat.parallel(q.reshape(-1), flat, stream) == bad
+        np.testing.assert_array_equal(flat.reshape(N, 3, 3), rows)
+    with pytest.raises(ValueError, match=rf"`q`.*first at index {N - 9}"):
+        qk.to_matrix(q)
+    q[N - 9] = (0.0, 0.0, 0.0, 1.0)
+    wide = np.empty((N, 8), dtype)
+    wide[:, ::2] = q
+    np.testing.assert_array_equal(qk.to_matrix(q), qk.to_matrix(wide[:, ::2]))
