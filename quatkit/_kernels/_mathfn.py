@@ -1,5 +1,5 @@
-"""Every polynomial of quatkit's kernels: fast, accurate scalar sine/cosine and arc
-tangent for numba kernels.
+"""Every polynomial of quatkit's kernels: fast, accurate scalar sine/cosine, arc
+tangent, exponential and logarithm for numba kernels.
 
 Without a vector math library numba calls the C library for ``math.sin``, ``math.cos``
 and ``math.atan2``, a call each that keeps a loop scalar. These functions are plain floating-point
@@ -25,6 +25,12 @@ code, without branches on the data in their fast paths:
     within 3 ulp (2.4 measured) on ``atan2_fast``'s domain: without its double-word
     corrections, a third faster; for results that are combined further anyway (Euler
     angles, whose kernel shows why its arguments need no fallback).
+``exp_into(x, out)``, ``log_into(x, out)``
+    whole 1-D float64 arrays, within 1 ulp of the C library (0.53 ulp of exact): a
+    vectorisable pass with ``exp_fast`` / ``log_fast`` (no tables, no fallback; valid
+    for ``|x| <= 708`` and for normal positive ``x``), then the C library for the rare
+    elements outside (overflow and underflow of exp, zero and subnormal arguments of
+    log, inf, NaN), which get its bits.
 ``sin_poly(r)``, ``atan_poly(z)``
     short-range forms for arguments known to lie in ``|r| <= π/2`` and
     ``0 <= z <= tan(π/8)`` (the slerp kernels): no reduction, generic in the precision.
@@ -55,6 +61,10 @@ __all__ = [
     "atan2_lite",
     "atan2_lite_nonneg",
     "SINCOS_MAX",
+    "exp_fast",
+    "log_fast",
+    "exp_into",
+    "log_into",
 ]
 
 
@@ -551,3 +561,238 @@ def atan_poly(z):
         p = p * z2 + T(0.1999999999999297)
         p = p * z2 - T(0.3333333333333329)
     return z + z * z2 * p
+
+
+# -------------------------------------------------------------------------- exp and log
+# Vectorisable forms of exp and log for float64 arrays (the exponent of a quaternion's
+# scalar part, the logarithm of its norm), without tables (a table lookup would be a
+# gather in a vectorised loop): range reductions by powers of two through the bits of
+# the argument, polynomials evaluated with fused multiply-adds, and the last sums in
+# double-word arithmetic, so that a result carries one rounding plus a few hundredths of
+# an ulp (tests/core/test_mathfn.py pins within 1 ulp of exact and of the C library, and
+# how often the bits differ from the C library's).
+
+
+@intrinsic
+def _bits(typingctx, x):
+    """The IEEE-754 bits of a float64 as an int64."""
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _from_bits(typingctx, b):
+    """The float64 whose IEEE-754 bits are the int64 ``b``."""
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
+@intrinsic
+def _libm_exp(typingctx, x):
+    sig = types.float64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return _call_libm(builder, "exp", args)
+
+    return sig, codegen
+
+
+@intrinsic
+def _libm_log(typingctx, x):
+    sig = types.float64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return _call_libm(builder, "log", args)
+
+    return sig, codegen
+
+
+# ln 2 = _LN2_HI + _LN2_LO (fdlibm 5.3, e_exp.c and e_log.c): _LN2_HI has 32 significant
+# bits, so k * _LN2_HI is exact for |k| < 2**21; |ln 2 - _LN2_HI - _LN2_LO| < 1.2e-26.
+# tests/core/test_mathfn.py recomputes them.
+_LN2_HI = 6.93147180369123816490e-01  # 0x1.62e42fee00000p-1
+_LN2_LO = 1.90821492927058770002e-10  # 0x1.a39ef35793c76p-33
+_INV_LN2 = 1.4426950408889634  # 1/ln 2 rounded
+_TWO52 = 4503599627370496.0  # 2**52: k + 2**52 holds the integer k in its low bits
+_EXP_MAX = 708.0  # |x| <= 708: k = rint(x/ln 2) in [-1021, 1021] and exp(x) is normal
+_MIN_NORMAL = 2.2250738585072014e-308  # 2**-1022
+_SQRT2 = 1.4142135623730951
+_MANT = 0x000FFFFFFFFFFFFF  # mantissa bits of a float64
+_ONE_BITS = 0x3FF0000000000000  # the bits of 1.0
+_TWO52_BITS = 0x4330000000000000  # the bits of 2**52
+
+# exp r = 1 + r + r**2/2 + r**3 P(r) on |r| <= ln(2)/2: P is the Taylor series
+# 1/3! + r/4! + ... + r**11/14!, the coefficients 1/k! rounded to double; the terms left
+# out are below |r|**15/15! / (1 - |r|/16) < 1e-19, 2**-63.
+_EXP_P = tuple(1.0 / math.factorial(k) for k in range(3, 15))
+_E3, _E4, _E5, _E6, _E7, _E8, _E9, _E10, _E11, _E12, _E13, _E14 = _EXP_P
+
+# log(1 + f) = 2 atanh s = 2 s + s R(s**2) with s = f/(2 + f), |s| <= 3 - 2√2 = 0.1716:
+# fdlibm 5.3, e_log.c, Lg1 ... Lg7, |R(z) - (Lg1 z + ... + Lg7 z**7)| <= 2**-58.45.
+_LG1 = 6.666666666666735130e-01
+_LG2 = 3.999999999940941908e-01
+_LG3 = 2.857142874366239149e-01
+_LG4 = 2.222219843214978396e-01
+_LG5 = 1.818357216161805012e-01
+_LG6 = 1.531383769920937332e-01
+_LG7 = 1.479819860511658591e-01
+_THIRD = 1.0 / 3.0
+_NEAR1 = 2.0**-25
+
+
+@inline
+def _pow2i(k):
+    """``2**k`` for an integer-valued float64 ``k`` in [-1022, 1023], from its bits: the
+    low bits of ``k + 1023 + 2**52`` shifted into the exponent field."""
+    return _from_bits(_bits(k + (_TWO52 + 1023.0)) << 52)
+
+
+@inline
+def _exp_taylor(r):
+    """``P(r)`` of the exp polynomial by Horner's rule with fused multiply-adds."""
+    p = _fma(r, _E14, _E13)
+    p = _fma(r, p, _E12)
+    p = _fma(r, p, _E11)
+    p = _fma(r, p, _E10)
+    p = _fma(r, p, _E9)
+    p = _fma(r, p, _E8)
+    p = _fma(r, p, _E7)
+    p = _fma(r, p, _E6)
+    p = _fma(r, p, _E5)
+    p = _fma(r, p, _E4)
+    return _fma(r, p, _E3)
+
+
+@inline
+def exp_fast(x):
+    """``exp(x)`` of a float64 within 0.53 ulp (measured, tests/core/test_mathfn.py) for
+    ``|x| <= 708`` (results in the normal range); meaningless outside, NaN and inf
+    included (no fallback, so loops calling it can be vectorised).
+
+    x = k ln 2 + r (Cody & Waite) with k x ln2_hi exact and x - k ln2_hi exact
+    (Sterbenz), r = rh + rl to about 2**-75; then 1 + r + r**2/2 + r**3 P(r) with
+    1 + rh and rh**2 split exactly (Fast2Sum, and a fused multiply-add for the square),
+    and 1 + rh + rh**2/2 summed exactly too, so that next to the final rounding only
+    the roundings of terms below r**3/6 < 0.007 remain; the scaling by 2**k is exact.
+    """
+    xd = float(x)
+    k = np.rint(xd * _INV_LN2)
+    hi = xd - k * _LN2_HI
+    lo = k * _LN2_LO
+    r = hi - lo
+    rl = (hi - r) - lo
+    a = 1.0 + r
+    al = (1.0 - a) + r
+    r2 = r * r
+    r2l = _fma(r, r, -r2)
+    h2 = 0.5 * r2
+    u = a + h2
+    ul = (a - u) + h2  # Fast2Sum: a >= 0.65 > h2
+    t = _fma(rl, u, al) + _fma(r2 * r, _exp_taylor(r), 0.5 * r2l)  # rl: times exp r
+    return (u + (ul + t)) * _pow2i(k)
+
+
+@inline
+def log_fast(x):
+    """``log(x)`` of a float64 within 0.53 ulp (measured, tests/core/test_mathfn.py) for
+    normal positive finite ``x``; meaningless for zero, subnormals, negative numbers, inf
+    and NaN (no fallback, so loops calling it can be vectorised).
+
+    x = 2**e m with m in [√2/2, √2] from the bits of x; log x = e ln 2 + log(1 + f),
+    f = m - 1 exact, by the series in s = f/(2 + f) (fdlibm's), with s = sh + sl to
+    about 2**-100 (the division's remainder by a fused multiply-add) and e ln2_hi + 2 sh
+    summed exactly (Fast2Sum): next to the final rounding only the roundings of
+    s R (below 1% of the result) and of the low parts remain. Within 2**-25 of 1 the
+    series in f itself, which rounds as the C library does there.
+    """
+    b = _bits(float(x))
+    e = _from_bits((b >> 52) | _TWO52_BITS) - (_TWO52 + 1023.0)  # unbiased exponent
+    m = _from_bits((b & _MANT) | _ONE_BITS)  # in [1, 2)
+    big = m > _SQRT2
+    m = 0.5 * m if big else m  # exact
+    e = e + 1.0 if big else e
+    f = m - 1.0  # exact (Sterbenz)
+    d = 2.0 + f
+    dl = (2.0 - d) + f  # d + dl = 2 + f exactly (Fast2Sum)
+    inv = 1.0 / d
+    s = f * inv
+    sl = (_fma(-s, d, f) - s * dl) * inv  # s + sl = f/(2 + f) to about 2**-100
+    z = s * s
+    rz = _fma(z, _LG7, _LG6)
+    rz = _fma(z, rz, _LG5)
+    rz = _fma(z, rz, _LG4)
+    rz = _fma(z, rz, _LG3)
+    rz = _fma(z, rz, _LG2)
+    rz = _fma(z, rz, _LG1) * z
+    h0 = e * _LN2_HI  # exact
+    t = 2.0 * s
+    h = h0 + t
+    hl = t - (h - h0)  # Fast2Sum: |h0| >= 0.69 > |t| unless h0 = 0
+    # sl enters through the derivative of 2 atanh s, 2/(1 - z) = 2 + 2z to first order
+    sl2 = 2.0 * sl
+    g = h + (hl + _fma(s, rz, _fma(e, _LN2_LO, _fma(sl2, z, sl2))))
+    # Near 1 (the norms of unit quaternions, 1 ± a few ulp) log x = f - f**2/2 + f**3/3
+    # lies within 2**-50 ulp of a midpoint between doubles, and the split 2 sh + (...)
+    # loses the last bits that decide the rounding: there, f + c, c = -f**2/2 + f**3/3
+    # in one double (f**2 exact with its fused multiply-add error), for |f| < 2**-25
+    # (the next term, f**4/4, is below 2**-75 |f|).
+    f2 = f * f
+    c = (f2 * (f * _THIRD) - 0.5 * _fma(f, f, -f2)) - 0.5 * f2
+    near = (abs(f) < _NEAR1) & (e == 0.0)
+    return f + c if near else g
+
+
+@inline
+def _exp_in_fast_domain(x):
+    return abs(x) <= _EXP_MAX
+
+
+@inline
+def _log_in_fast_domain(x):
+    return (x >= _MIN_NORMAL) & (x < math.inf)
+
+
+@scalar
+def exp_into(x, out):
+    """``out[i] = exp(x[i])`` over 1-D float64 arrays (``x`` and ``out`` distinct),
+    within 1 ulp of the C library (0.53 ulp of exact).
+
+    The first pass uses :func:`exp_fast` and vectorises for contiguous arrays; the second
+    recomputes the elements outside ``|x| <= 708`` (overflow, subnormal and zero
+    results, inf, NaN) with the C library, so they are its bits.
+    """
+    outside = 0
+    for i in range(out.shape[0]):
+        out[i] = exp_fast(x[i])
+        outside += 1 - int(_exp_in_fast_domain(x[i]))
+    if outside:
+        for i in range(out.shape[0]):
+            if not _exp_in_fast_domain(x[i]):
+                out[i] = _libm_exp(x[i])
+
+
+@scalar
+def log_into(x, out):
+    """``out[i] = log(x[i])`` over 1-D float64 arrays (``x`` and ``out`` distinct),
+    within 1 ulp of the C library (0.53 ulp of exact).
+
+    The first pass uses :func:`log_fast` and vectorises for contiguous arrays; the second
+    recomputes zero, subnormal, negative, infinite and NaN elements with the C library,
+    so they are its bits.
+    """
+    outside = 0
+    for i in range(out.shape[0]):
+        out[i] = log_fast(x[i])
+        outside += 1 - int(_log_in_fast_domain(x[i]))
+    if outside:
+        for i in range(out.shape[0]):
+            if not _log_in_fast_domain(x[i]):
+                out[i] = _libm_log(x[i])

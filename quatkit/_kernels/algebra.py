@@ -11,7 +11,7 @@ from numba import prange
 from ._jit import batch, flat_twin, scalar
 from ._layout import put4, row4
 from ._layout import row_step as _step
-from ._mathfn import atan2_into, sincos_into
+from ._mathfn import atan2_into, exp_into, log_into, sincos_into
 from ._scalar import (
     finite4,
     pow2_scaled,
@@ -171,9 +171,10 @@ def dot(a, b, out):
 
 
 # exp and log by blocks, as the conversions in _kernels/rotation.py: the sine and cosine
-# (exp) or the arc tangent (log) of a whole block in one vectorised pass of
-# ``sincos_into`` / ``atan2_into`` (within 1 ulp, as the C library), the rest per row.
-# The same formulas as ``qexp`` / ``qlog``; ``math.exp`` and ``math.log`` stay calls.
+# and the exponential (exp) or the arc tangent and the logarithm (log) of a whole block,
+# each in one vectorised pass of ``sincos_into`` / ``exp_into`` / ``atan2_into`` /
+# ``log_into`` (within 1 ulp, as the C library), the rest per row. The same formulas as
+# ``qexp`` / ``qlog``; float32 rows get their exponential and logarithm in float64.
 _BLOCK = 1024
 
 
@@ -187,16 +188,20 @@ def exp(a, out):
         h = np.empty(m)
         sn = np.empty(m)
         cs = np.empty(m)
+        ws = np.empty(m)
+        ex = np.empty(m)
         nb = 0
         for i in range(m):
             x, y, z, w = row4(a, lo + i)
             nb += 0 if (x - x) + (y - y) + (z - z) + (w - w) == 0.0 else 1
             h[i] = math.sqrt(x * x + y * y + z * z)
+            ws[i] = w
         sincos_into(h, sn, cs)
+        exp_into(ws, ex)
         for i in range(m):
             x, y, z, w = row4(a, lo + i)
             r = h[i]
-            e = math.exp(w)
+            e = ex[i]
             # sin(r)/r by its series: exact to rounding for r < 1e-4 (next term r⁶/5040)
             r2 = r * r
             k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else sn[i] / r
@@ -220,6 +225,8 @@ def log(a, out):
         ys = np.empty(m)
         xs = np.empty(m)
         at = np.empty(m)
+        nm = np.empty(m)
+        lg = np.empty(m)
         nb = 0
         for i in range(m):
             x, y, z, w = row4(a, lo + i)
@@ -227,11 +234,13 @@ def log(a, out):
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
+            nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
         atan2_into(ys, xs, at)
+        log_into(nm, lg)
         for i in range(m):
             x, y, z, w = row4(a, lo + i)
             r = ys[i]
-            lw = math.log(math.sqrt((x * x + y * y + z * z) + w * w))
+            lw = lg[i]
             if r == 0.0:
                 out[lo + i, 0] = math.pi if w < 0.0 else 0.0
                 out[lo + i, 1] = 0.0
@@ -260,6 +269,8 @@ def power(a, t, out):
         xs = np.empty(m)
         at = np.empty(m)
         v = np.empty((m, 4))
+        nm = np.empty(m)
+        lg = np.empty(m)
         nb = 0
         for i in range(m):
             j = (lo + i) * sa
@@ -269,13 +280,15 @@ def power(a, t, out):
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (ti - ti == 0.0) else 1
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
+            nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
         atan2_into(ys, xs, at)
+        log_into(nm, lg)
         for i in range(m):
             j = (lo + i) * sa
             x, y, z, w = float(a[j, 0]), float(a[j, 1]), float(a[j, 2]), float(a[j, 3])
             ti = t[(lo + i) * st]
             r = ys[i]
-            lw = math.log(math.sqrt((x * x + y * y + z * z) + w * w))
+            lw = lg[i]
             if r == 0.0:
                 l0, l1, l2 = (math.pi if w < 0.0 else 0.0), 0.0, 0.0
             else:
@@ -285,11 +298,13 @@ def power(a, t, out):
             v[i, 1] = ti * l1
             v[i, 2] = ti * l2
             v[i, 3] = ti * lw
+            nm[i] = v[i, 3]
             ys[i] = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
         sincos_into(ys, xs, at)  # sin into xs, cos into at
+        exp_into(nm, lg)
         for i in range(m):
             r = ys[i]
-            e = math.exp(v[i, 3])
+            e = lg[i]
             r2 = r * r
             k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else xs[i] / r
             ek = e * k

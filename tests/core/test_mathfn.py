@@ -498,3 +498,203 @@ def test_atan2_lite_has_the_bits_of_its_select_form():
     got = atan2_array(y, x, _atan2_lite_loop)
     want = atan2_array(y, x, _atan2_lite_select_form)
     assert np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
+# ---------------------------------------------------------------------- exp and log
+# Bounds: within EXP_LOG_ULP of exact (0.5234 and 0.5244 were the largest errors measured
+# over 6e7 and 1e8 random arguments) and within 1 ulp of the C library (``math.exp`` and
+# ``math.log`` are its calls); the elements outside the fast domain are its bits.
+EXP_LOG_ULP = 0.53
+
+
+@numba.njit
+def _libm_exp_loop(x, out):
+    for i in range(x.shape[0]):
+        out[i] = math.exp(x[i])
+
+
+@numba.njit
+def _libm_log_loop(x, out):
+    for i in range(x.shape[0]):
+        out[i] = math.log(x[i])
+
+
+def exp_arrays(x):
+    got, ref = np.empty_like(x), np.empty_like(x)
+    mf.exp_into(x, got)
+    _libm_exp_loop(x, ref)
+    return got, ref
+
+
+def log_arrays(x):
+    got, ref = np.empty_like(x), np.empty_like(x)
+    mf.log_into(x, got)
+    _libm_log_loop(x, ref)
+    return got, ref
+
+
+def ulp_apart(a, b):
+    """How many float64s lie between a and b (same sign, finite)."""
+    return np.abs(a.view(np.int64) - b.view(np.int64))
+
+
+def test_ln2_split_is_the_claimed_one():
+    getcontext().prec = 60
+    ln2 = Fraction(Decimal(2).ln())
+    hi, lo = Fraction(mf._LN2_HI), Fraction(mf._LN2_LO)
+    assert (hi * 2**32).denominator == 1 and hi * 2**32 < 2**32  # 32 significant bits
+    assert abs(float(ln2 - hi - lo)) < 1.2e-26
+    assert mf._INV_LN2 == float(1 / ln2)
+    assert mf._TWO52 == 2.0**52 and mf._EXP_MAX / float(ln2) < 1021.5
+    assert [Fraction(c) for c in mf._EXP_P] == [
+        Fraction(1.0 / math.factorial(k)) for k in range(3, 15)]
+
+
+def exp_cases():
+    rng = np.random.default_rng(41)
+    n = 100_000
+    ln2 = math.log(2.0)
+    return {
+        "wide": rng.uniform(-708.0, 708.0, n),
+        "unit": rng.uniform(-1.0, 1.0, n),
+        "reduced": rng.uniform(-ln2 / 2, ln2 / 2, n),
+        # where k = rint(x / ln 2) changes, |r| is largest
+        "breaks": (rng.integers(-1020, 1020, n) + 0.5) * ln2 + rng.uniform(-1e-9, 1e-9, n),
+        "tiny": log_uniform(rng, 1e-300, 1e-3, n),
+        "edges": np.array([0.0, -0.0, 5e-324, -5e-324, 1e-310, 2.0**-54, -(2.0**-53),
+                           708.0, -708.0, 1.0, -1.0, ln2, -ln2, ln2 / 2, 700.0]),
+    }
+
+
+@pytest.mark.parametrize("case", ["wide", "unit", "reduced", "breaks", "tiny", "edges"])
+def test_exp_into_within_bound_of_exact_and_one_ulp_of_libm(case):
+    x = exp_cases()[case]
+    got, ref = exp_arrays(x)
+    assert max_ulp(got, np.exp(x.astype(np.longdouble))) <= EXP_LOG_ULP
+    assert ulp_apart(got, ref).max() <= 1
+    if case == "wide":  # mostly the C library's bits
+        assert np.mean(got != ref) < 0.005
+
+
+def test_exp_into_special_and_boundary_values_are_the_c_library():
+    above = np.nextafter(mf._EXP_MAX, math.inf)
+    x = np.array([above, -above, 709.782712893384, 709.7827128933841, 710.0, 1e300,
+                  F64_MAX, -708.3964185322641, -708.4, -745.1332191019411, -745.14,
+                  -1e300, -F64_MAX, math.inf, -math.inf, math.nan])
+    got, ref = exp_arrays(x)
+    assert all(same(g, r) for g, r in zip(got, ref))
+    assert all(same(g, math.exp(v)) for g, v in zip(got, x) if v < 709.78)
+    assert 1.79e308 < got[2] < math.inf  # the largest finite results
+    assert got[3] == math.inf and got[-3] == math.inf and got[-2] == 0.0
+    assert math.isnan(got[-1])
+    assert 0.0 < got[9] < 1e-323 and got[10] == 0.0  # the last subnormal, then zero
+    fast, _ = exp_arrays(np.array([0.0, -0.0, 5e-324, -5e-324]))
+    assert (fast == 1.0).all()
+
+
+def test_exp_into_mixes_both_passes_and_takes_strided_views():
+    rng = np.random.default_rng(42)
+    x = rng.uniform(-30.0, 30.0, 1001)
+    x[::7] = np.resize([math.nan, 720.0, -math.inf, -800.0, 708.5, math.inf], x[::7].size)
+    got, ref = exp_arrays(x)
+    inside = np.abs(x) <= mf._EXP_MAX
+    assert ulp_apart(got[inside], ref[inside]).max() <= 1
+    assert np.array_equal(got[~inside], ref[~inside], equal_nan=True)
+    xs = np.ascontiguousarray(np.stack([x, x]).T)[:, 1]  # strided view
+    out = np.empty_like(x)
+    mf.exp_into(xs, out)
+    assert np.array_equal(out, got, equal_nan=True)
+
+
+def log_cases():
+    rng = np.random.default_rng(43)
+    n = 100_000
+    one = np.arange(-50, 51)
+    return {
+        "wide": np.exp(rng.uniform(math.log(2.3e-308), math.log(1.7e308), n)),
+        "octave": rng.uniform(0.5, 2.0, n),
+        # m near √2 and √2/2, where |s| is largest
+        "sqrt2": np.concatenate([rng.uniform(1.40, 1.43, n), rng.uniform(0.70, 0.715, n)]),
+        "near1": np.concatenate([1.0 + rng.uniform(-1e-6, 1e-6, n), 1.0 + one * 2.0**-52,
+                                 1.0 + one * 2.0**-53]),
+        "edges": np.array([1.0, 2.0, 0.5, mf._MIN_NORMAL, F64_MAX, mf._SQRT2,
+                           np.nextafter(mf._SQRT2, 2.0), np.nextafter(mf._SQRT2, 0.0),
+                           np.nextafter(1.0, 2.0), np.nextafter(1.0, 0.0), math.e, 10.0]),
+    }
+
+
+@pytest.mark.parametrize("case", ["wide", "octave", "sqrt2", "near1", "edges"])
+def test_log_into_within_bound_of_exact_and_one_ulp_of_libm(case):
+    x = log_cases()[case]
+    got, ref = log_arrays(x)
+    exact = np.log(x.astype(np.longdouble))
+    nonzero = x != 1.0
+    assert max_ulp(got[nonzero], exact[nonzero]) <= EXP_LOG_ULP
+    assert same(got[x == 1.0][0], 0.0) if (x == 1.0).any() else True
+    assert ulp_apart(got, ref).max() <= 1
+    if case == "wide":
+        assert np.mean(got != ref) < 0.005
+
+
+def test_log_into_near_one_has_the_c_library_bits():
+    # the norms of unit quaternions: log x lies next to a midpoint between doubles there
+    k = np.arange(1.0, 5001.0)
+    rng = np.random.default_rng(45)
+    x = np.concatenate([1.0 + k * 2.0**-52, 1.0 - k * 2.0**-53, 2.0 * (1.0 + k * 2.0**-52),
+                        1.0 + rng.uniform(-3e-8, 3e-8, 20_000), [1.0]])
+    got, ref = log_arrays(x)
+    assert np.array_equal(got, ref) and not np.signbit(got[-1])
+
+
+def test_log_into_special_subnormal_and_negative_values_are_the_c_library():
+    below = np.nextafter(mf._MIN_NORMAL, 0.0)
+    x = np.array([0.0, -0.0, 5e-324, 1e-310, below, -1.0, -5e-324, -math.inf, math.inf,
+                  math.nan])
+    got, _ = log_arrays(x)
+    with np.errstate(all="ignore"):
+        for g, v in zip(got, x):
+            want = -math.inf if v == 0.0 else (math.nan if v < 0 else math.log(v))
+            assert same(g, want), v
+    # the subnormals at the C library's full accuracy
+    assert max_ulp(got[2:5], np.log(x[2:5].astype(np.longdouble))) <= 0.51
+
+
+def test_log_into_mixes_both_passes_and_takes_strided_views():
+    rng = np.random.default_rng(44)
+    x = np.exp(rng.uniform(-50.0, 50.0, 1001))
+    x[::9] = np.resize([0.0, -2.0, 1e-315, math.inf, math.nan, 1.0], x[::9].size)
+    got, ref = log_arrays(x)
+    inside = (x >= mf._MIN_NORMAL) & (x < math.inf)
+    assert ulp_apart(got[inside], ref[inside]).max() <= 1
+    assert np.array_equal(got[~inside], ref[~inside], equal_nan=True)
+    xs = np.ascontiguousarray(np.stack([x, x]).T)[:, 1]
+    out = np.empty_like(x)
+    mf.log_into(xs, out)
+    assert np.array_equal(out, got, equal_nan=True)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-745.2, 710.0))
+def test_exp_property(x):
+    got, ref = exp_arrays(np.array([x]))
+    if abs(x) <= mf._EXP_MAX:
+        assert max_ulp(got, np.exp(np.array([x], np.longdouble))) <= EXP_LOG_ULP
+        assert ulp_apart(got, ref).max() <= 1
+    else:
+        assert same(got[0], ref[0])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(min_value=0.0, exclude_min=True, allow_infinity=False))
+def test_log_property(x):
+    got, ref = log_arrays(np.array([x]))
+    assert ulp_apart(got, ref).max() <= 1
+    if x != 1.0:
+        assert max_ulp(got, np.log(np.array([x], np.longdouble))) <= EXP_LOG_ULP
+
+
+def test_exp_log_use_the_project_jit_settings():
+    for f in (mf.exp_into, mf.log_into):
+        assert f.targetoptions["fastmath"] is False and f.targetoptions["nogil"] is True
+    for f in (mf.exp_fast, mf.log_fast):
+        assert f.targetoptions["inline"] == "always"
