@@ -67,3 +67,60 @@ def _quat_row(q, r):
         return flat
 
     return lambda q, r: (float(q[r, 0]), float(q[r, 1]), float(q[r, 2]), float(q[r, 3]))
+
+
+# The other half of the pair above, for kernels whose one body serves both forms of a
+# batch (their flat twin is the kernel itself, see :func:`quatkit._kernels._jit.flat_twin`).
+
+
+def quat_count(q):  # pragma: no cover - replaced in compiled code
+    """The number of rows of a flat or 2-D quaternion batch."""
+    raise NotImplementedError
+
+
+def put_quat(q, r, x, y, z, w):  # pragma: no cover - replaced in compiled code
+    """``q[r] = (x, y, z, w)`` for a flat or 2-D quaternion batch."""
+    raise NotImplementedError
+
+
+def batch_step(q, a):  # pragma: no cover - replaced in compiled code
+    """The row step of operand ``a`` of a kernel whose batch ``q`` is flat or 2-D: 1 for
+    flat (only full batches come flat, and the constant lets the loops vectorise), else
+    :func:`row_step` of ``a``."""
+    raise NotImplementedError
+
+
+@overload(quat_count, inline="always")
+def _quat_count(q):
+    if q.ndim == 1:
+        return lambda q: q.shape[0] // 4
+    return lambda q: q.shape[0]
+
+
+@overload(put_quat, inline="always")
+def _put_quat(q, r, x, y, z, w):
+    if q.ndim == 1:
+
+        def flat(q, r, x, y, z, w):
+            j = 4 * r
+            q[j] = x
+            q[j + 1] = y
+            q[j + 2] = z
+            q[j + 3] = w
+
+        return flat
+
+    def rows(q, r, x, y, z, w):
+        q[r, 0] = x
+        q[r, 1] = y
+        q[r, 2] = z
+        q[r, 3] = w
+
+    return rows
+
+
+@overload(batch_step, inline="always")
+def _batch_step(q, a):
+    if q.ndim == 1:
+        return lambda q, a: 1
+    return lambda q, a: 1 if a.shape[0] > 1 else 0

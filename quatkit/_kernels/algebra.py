@@ -9,7 +9,7 @@ import numpy as np
 from numba import prange
 
 from ._jit import batch, flat_twin, scalar
-from ._layout import put4, row4
+from ._layout import batch_step, put4, put_quat, quat_count, quat_row, row4
 from ._layout import row_step as _step
 from ._mathfn import atan2_into, exp_into, log_into, sincos_into
 from ._scalar import (
@@ -173,14 +173,17 @@ def dot(a, b, out):
 # exp and log by blocks, as the conversions in _kernels/rotation.py: the sine and cosine
 # and the exponential (exp) or the arc tangent and the logarithm (log) of a whole block,
 # each in one vectorised pass of ``sincos_into`` / ``exp_into`` / ``atan2_into`` /
-# ``log_into`` (within 1 ulp, as the C library), the rest per row. The same formulas as
-# ``qexp`` / ``qlog``; float32 rows get their exponential and logarithm in float64.
+# ``log_into`` (within 1 ulp, as the C library), the rest per row with selects. The same
+# formulas as ``qexp`` / ``qlog``; float32 rows get their exponential and logarithm in
+# float64. Each body serves a 2-D batch and, as its own flat twin, the flat view of a
+# full C-contiguous one (``quat_row`` / ``put_quat``), where the per-row passes
+# vectorise too.
 _BLOCK = 1024
 
 
 @batch
 def exp(a, out):
-    n = out.shape[0]
+    n = quat_count(out)
     bad = 0
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
@@ -192,32 +195,32 @@ def exp(a, out):
         ex = np.empty(m)
         nb = 0
         for i in range(m):
-            x, y, z, w = row4(a, lo + i)
+            x, y, z, w = quat_row(a, lo + i)
             nb += 0 if (x - x) + (y - y) + (z - z) + (w - w) == 0.0 else 1
             h[i] = math.sqrt(x * x + y * y + z * z)
             ws[i] = w
         sincos_into(h, sn, cs)
         exp_into(ws, ex)
         for i in range(m):
-            x, y, z, w = row4(a, lo + i)
+            x, y, z, w = quat_row(a, lo + i)
             r = h[i]
             e = ex[i]
             # sin(r)/r by its series: exact to rounding for r < 1e-4 (next term r⁶/5040)
             r2 = r * r
             k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else sn[i] / r
             ek = e * k
-            out[lo + i, 0] = ek * x
-            out[lo + i, 1] = ek * y
-            out[lo + i, 2] = ek * z
-            out[lo + i, 3] = e * cs[i]
+            put_quat(out, lo + i, ek * x, ek * y, ek * z, e * cs[i])
         bad += nb
     return bad
+
+
+flat_twin(exp, exp, min_rows=64, streams=False)
 
 
 @batch
 def log(a, out):
     """``(u/‖u‖ · atan2(‖u‖, w), ln‖a‖)``; the x axis for a negative real quaternion."""
-    n = out.shape[0]
+    n = quat_count(out)
     bad = 0
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
@@ -229,7 +232,7 @@ def log(a, out):
         lg = np.empty(m)
         nb = 0
         for i in range(m):
-            x, y, z, w = row4(a, lo + i)
+            x, y, z, w = quat_row(a, lo + i)
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
             ys[i] = math.sqrt(x * x + y * y + z * z)
@@ -238,29 +241,26 @@ def log(a, out):
         atan2_into(ys, xs, at)
         log_into(nm, lg)
         for i in range(m):
-            x, y, z, w = row4(a, lo + i)
+            x, y, z, w = quat_row(a, lo + i)
             r = ys[i]
-            lw = lg[i]
-            if r == 0.0:
-                out[lo + i, 0] = math.pi if w < 0.0 else 0.0
-                out[lo + i, 1] = 0.0
-                out[lo + i, 2] = 0.0
-            else:
-                k = at[i] / r
-                out[lo + i, 0] = k * x
-                out[lo + i, 1] = k * y
-                out[lo + i, 2] = k * z
-            out[lo + i, 3] = lw
+            zero = r == 0.0
+            k = at[i] / (1.0 if zero else r)
+            l0 = (math.pi if w < 0.0 else 0.0) if zero else k * x
+            put_quat(out, lo + i, l0, 0.0 if zero else k * y, 0.0 if zero else k * z, lg[i])
         bad += nb
     return bad
 
 
+flat_twin(log, log, min_rows=64, streams=False)
+
+
 @batch
 def power(a, t, out):
-    """``exp(t log a)`` by blocks: the arc tangents of :func:`log`, then the sines and
-    cosines of :func:`exp`, each in one vectorised pass (the formulas of ``qpow``)."""
-    sa, st = _step(a), _step(t)
-    n = out.shape[0]
+    """``exp(t log a)`` by blocks: the arc tangents and logarithms of :func:`log`, then
+    the sines, cosines and exponentials of :func:`exp`, each in one vectorised pass (the
+    formulas of ``qpow``)."""
+    sa, st = batch_step(a, a), batch_step(a, t)
+    n = quat_count(out)
     bad = 0
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
@@ -268,13 +268,14 @@ def power(a, t, out):
         ys = np.empty(m)
         xs = np.empty(m)
         at = np.empty(m)
-        v = np.empty((m, 4))
+        v0 = np.empty(m)
+        v1 = np.empty(m)
+        v2 = np.empty(m)
         nm = np.empty(m)
         lg = np.empty(m)
         nb = 0
         for i in range(m):
-            j = (lo + i) * sa
-            x, y, z, w = float(a[j, 0]), float(a[j, 1]), float(a[j, 2]), float(a[j, 3])
+            x, y, z, w = quat_row(a, (lo + i) * sa)
             ti = t[(lo + i) * st]
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (ti - ti == 0.0) else 1
@@ -284,22 +285,19 @@ def power(a, t, out):
         atan2_into(ys, xs, at)
         log_into(nm, lg)
         for i in range(m):
-            j = (lo + i) * sa
-            x, y, z, w = float(a[j, 0]), float(a[j, 1]), float(a[j, 2]), float(a[j, 3])
+            x, y, z, w = quat_row(a, (lo + i) * sa)
             ti = t[(lo + i) * st]
             r = ys[i]
-            lw = lg[i]
-            if r == 0.0:
-                l0, l1, l2 = (math.pi if w < 0.0 else 0.0), 0.0, 0.0
-            else:
-                k = at[i] / r
-                l0, l1, l2 = k * x, k * y, k * z
-            v[i, 0] = ti * l0
-            v[i, 1] = ti * l1
-            v[i, 2] = ti * l2
-            v[i, 3] = ti * lw
-            nm[i] = v[i, 3]
-            ys[i] = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+            zero = r == 0.0
+            k = at[i] / (1.0 if zero else r)
+            l0 = (math.pi if w < 0.0 else 0.0) if zero else k * x
+            l1 = 0.0 if zero else k * y
+            l2 = 0.0 if zero else k * z
+            v0[i] = ti * l0
+            v1[i] = ti * l1
+            v2[i] = ti * l2
+            nm[i] = ti * lg[i]
+            ys[i] = math.sqrt(v0[i] * v0[i] + v1[i] * v1[i] + v2[i] * v2[i])
         sincos_into(ys, xs, at)  # sin into xs, cos into at
         exp_into(nm, lg)
         for i in range(m):
@@ -308,12 +306,12 @@ def power(a, t, out):
             r2 = r * r
             k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else xs[i] / r
             ek = e * k
-            out[lo + i, 0] = ek * v[i, 0]
-            out[lo + i, 1] = ek * v[i, 1]
-            out[lo + i, 2] = ek * v[i, 2]
-            out[lo + i, 3] = e * at[i]
+            put_quat(out, lo + i, ek * v0[i], ek * v1[i], ek * v2[i], e * at[i])
         bad += nb
     return bad
+
+
+flat_twin(power, power, min_rows=64, streams=False)
 
 
 @batch
