@@ -1,9 +1,9 @@
 """Scalar math in numba loops: the C library against quatkit._kernels._mathfn.
 
 Every case is a serial numba loop over N values (default 10**6) writing its results to
-arrays. ``libm`` is numba's own ``math.sin``/``math.cos``/``math.atan2`` (the C library:
-no SVML here); ``fast`` loops call the inlined variants without fallback, which LLVM
-vectorises; ``into`` are the two-pass array helpers.
+arrays. ``libm`` is numba's own ``math.sin``/``math.cos``/``math.atan2``/``math.exp``/
+``math.log`` (the C library: no SVML here); ``fast`` loops call the inlined variants
+without fallback, which LLVM vectorises; ``into`` are the two-pass array helpers.
 
 Run as a script for a table of ns per value (median of repeats, CPU time of this thread,
 so other processes on a shared machine disturb it less) with ratios against libm::
@@ -31,6 +31,8 @@ from quatkit._kernels._mathfn import (
     atan2_fast,
     atan2_into,
     atan2f,
+    exp_into,
+    log_into,
     sincos,
     sincos_fast,
     sincos_into,
@@ -91,6 +93,18 @@ def _atan2f_ours(y, x, out):
         out[i] = atan2f(y[i], x[i])
 
 
+@serial
+def _exp_libm(x, out):
+    for i in range(x.shape[0]):
+        out[i] = math.exp(x[i])
+
+
+@serial
+def _log_libm(x, out):
+    for i in range(x.shape[0]):
+        out[i] = math.log(x[i])
+
+
 def _inputs(n: int, dtype):
     rng = np.random.default_rng(0)
     x = rng.uniform(-np.pi, np.pi, n).astype(dtype)
@@ -104,6 +118,7 @@ def cases(n: int) -> dict[str, tuple]:
     x, y2, x2 = _inputs(n, np.float64)
     xf, yf, xf2 = _inputs(n, np.float32)
     s, c, o = np.empty(n), np.empty(n), np.empty(n)
+    lx = np.exp(x)  # log of [e**-π, e**π]
     sf, cf, of = (np.empty(n, np.float32) for _ in range(3))
     return {
         "sincos libm": ("sincos f64", _sincos_libm, (x, s, c)),
@@ -114,6 +129,10 @@ def cases(n: int) -> dict[str, tuple]:
         "atan2": ("atan2 f64", _atan2_ours, (y2, x2, o)),
         "atan2_fast": ("atan2 f64", _atan2_fast, (y2, x2, o)),
         "atan2_into": ("atan2 f64", atan2_into, (y2, x2, o)),
+        "exp libm": ("exp f64", _exp_libm, (x, o)),
+        "exp_into": ("exp f64", exp_into, (x, o)),
+        "log libm": ("log f64", _log_libm, (lx, o)),
+        "log_into": ("log f64", log_into, (lx, o)),
         "sincos libm f32": ("sincos f32", _sincos_libm, (xf, sf, cf)),
         "sincosf": ("sincos f32", _sincosf_ours, (xf, sf, cf)),
         "atan2 libm f32": ("atan2 f32", _atan2_libm, (yf, xf2, of)),
@@ -143,6 +162,7 @@ def table(n: int = 1_000_000, repeat: int = 15) -> None:
 NAMES = [
     "sincos libm", "sincos", "sincos_fast", "sincos_into",
     "atan2 libm", "atan2", "atan2_fast", "atan2_into",
+    "exp libm", "exp_into", "log libm", "log_into",
     "sincos libm f32", "sincosf", "atan2 libm f32", "atan2f",
 ]
 _BUILT: dict[int, dict[str, tuple]] = {}
