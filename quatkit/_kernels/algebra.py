@@ -256,9 +256,14 @@ flat_twin(log, log, min_rows=64, streams=False)
 
 @batch
 def power(a, t, out):
-    """``exp(t log a)`` by blocks: the arc tangents and logarithms of :func:`log`, then
-    the sines, cosines and exponentials of :func:`exp`, each in one vectorised pass (the
-    formulas of ``qpow``)."""
+    """``exp(t log a)`` by blocks, with the arc tangents and logarithms of :func:`log`,
+    then the sines, cosines and exponentials, each in one vectorised pass.
+
+    With r = ‖u‖ and θ = atan2(r, w), t log a = (t θ/r · u, t ln‖a‖), whose vector part
+    has the norm |t| θ: so a^t = e^(t ln‖a‖) (sin(|t| θ) sgn(t)/r · u, cos(|t| θ)),
+    without the norm of t log a recomputed and without sin φ/φ (fewer roundings than
+    ``qpow``); a real a < 0 takes the x axis, as :func:`log`.
+    """
     sa, st = batch_step(a, a), batch_step(a, t)
     n = quat_count(out)
     bad = 0
@@ -268,9 +273,6 @@ def power(a, t, out):
         ys = np.empty(m)
         xs = np.empty(m)
         at = np.empty(m)
-        v0 = np.empty(m)
-        v1 = np.empty(m)
-        v2 = np.empty(m)
         nm = np.empty(m)
         lg = np.empty(m)
         nb = 0
@@ -285,28 +287,19 @@ def power(a, t, out):
         atan2_into(ys, xs, at)
         log_into(nm, lg)
         for i in range(m):
-            x, y, z, w = quat_row(a, (lo + i) * sa)
             ti = t[(lo + i) * st]
+            nm[i] = ti * lg[i]  # t ln‖a‖
+            at[i] = abs(ti) * at[i]  # |t| θ
+        sincos_into(at, xs, lg)  # sin into xs, cos into lg
+        exp_into(nm, at)
+        for i in range(m):
+            x, y, z, w = quat_row(a, (lo + i) * sa)
             r = ys[i]
             zero = r == 0.0
-            k = at[i] / (1.0 if zero else r)
-            l0 = (math.pi if w < 0.0 else 0.0) if zero else k * x
-            l1 = 0.0 if zero else k * y
-            l2 = 0.0 if zero else k * z
-            v0[i] = ti * l0
-            v1[i] = ti * l1
-            v2[i] = ti * l2
-            nm[i] = ti * lg[i]
-            ys[i] = math.sqrt(v0[i] * v0[i] + v1[i] * v1[i] + v2[i] * v2[i])
-        sincos_into(ys, xs, at)  # sin into xs, cos into at
-        exp_into(nm, lg)
-        for i in range(m):
-            r = ys[i]
-            e = lg[i]
-            r2 = r * r
-            k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else xs[i] / r
-            ek = e * k
-            put_quat(out, lo + i, ek * v0[i], ek * v1[i], ek * v2[i], e * at[i])
+            e = at[i]
+            c = (e * xs[i]) * math.copysign(1.0, t[(lo + i) * st]) / (1.0 if zero else r)
+            c0 = (c if w < 0.0 else 0.0) if zero else c * x
+            put_quat(out, lo + i, c0, 0.0 if zero else c * y, 0.0 if zero else c * z, e * lg[i])
         bad += nb
     return bad
 
