@@ -48,6 +48,7 @@ def conversions(n: int):
     ax = rv / np.linalg.norm(rv, axis=1, keepdims=True)
     an = np.linalg.norm(rv, axis=1)
     t = np.full(n, 0.37)
+    h = 0.5 * q  # exp of half a unit quaternion: made here, not inside the timed call
     # name: (call, elements read + written per row, target multiple of the bound)
     return {
         "from_rotvec": (lambda: qk.from_rotvec(rv), 3 + 4, 3.0),
@@ -58,7 +59,7 @@ def conversions(n: int):
         "to_matrix": (lambda: qk.to_matrix(q), 4 + 9, 3.5),
         "from_axis_angle": (lambda: qk.from_axis_angle(ax, an), 3 + 1 + 4, 5.0),
         "to_axis_angle": (lambda: qk.to_axis_angle(q), 4 + 3 + 1, 5.0),
-        "exp": (lambda: qk.exp(0.5 * q), 4 + 4, 5.0),
+        "exp": (lambda: qk.exp(h), 4 + 4, 5.0),
         "log": (lambda: qk.log(q), 4 + 4, 5.0),
         "power": (lambda: qk.power(q, t), 4 + 1 + 4, 5.0),
     }
