@@ -99,12 +99,13 @@ def rows(
         # (a list, not a generator: this path runs on every call from 64 rows on)
         fo = out.reshape(-1)
         fi = [a.reshape(-1) for a in inputs]
+        parts = n // twin.chunk
         if not twin.streams:
-            return variant(twin.kernel, n * cost)(*lead, *fi, fo, *extra)
+            return variant(twin.kernel, n * cost, parts)(*lead, *fi, fo, *extra)
         # the size test first (cheap); _store.STREAM_BYTES is read at call time (warmup sets it)
         nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
         if nt or not twin.stream_only:
-            return variant(twin.kernel, n * cost)(*lead, *fi, fo, *extra, nt)
+            return variant(twin.kernel, n * cost, parts)(*lead, *fi, fo, *extra, nt)
     if threads and n * cost >= PARALLEL_THRESHOLD:
         return kernel.parallel(*lead, *inputs, out, *extra)
     return kernel.serial(*lead, *inputs, out, *extra)

@@ -165,16 +165,19 @@ class FlatTwin:
     from 0, its loop vectorises where the 2-D form (any strides, a broadcast row) cannot.
 
     ``min_rows``: the smallest batch it is used for; ``stream_only``: used only when the
-    result is written with non-temporal stores (where it is no faster with plain ones).
+    result is written with non-temporal stores (where it is no faster with plain ones);
+    ``chunk``: the rows of one unit of its threaded loop (a batch of fewer than two
+    units runs serial, whatever its cost: one thread would do all of it).
     """
 
-    __slots__ = ("kernel", "min_rows", "stream_only", "streams")
+    __slots__ = ("kernel", "min_rows", "stream_only", "streams", "chunk")
 
-    def __init__(self, kernel, min_rows: int, stream_only: bool, streams: bool):
+    def __init__(self, kernel, min_rows: int, stream_only: bool, streams: bool, chunk: int):
         self.kernel = kernel
         self.min_rows = min_rows
         self.stream_only = stream_only
         self.streams = streams
+        self.chunk = chunk
 
 
 def flat_twin(
@@ -184,10 +187,11 @@ def flat_twin(
     min_rows: int | None = None,
     stream_only: bool = False,
     streams: bool = True,
+    chunk: int = 1,
 ) -> None:
     """Register ``twin`` as the flat form of ``general`` (see :class:`FlatTwin`)."""
     general.flat = FlatTwin(
-        twin, PARALLEL_THRESHOLD if min_rows is None else min_rows, stream_only, streams
+        twin, PARALLEL_THRESHOLD if min_rows is None else min_rows, stream_only, streams, chunk
     )
 
 

@@ -177,8 +177,9 @@ def nlerp_strided(a, b, t, out):
     return bad
 
 
-flat_twin(slerp_strided, slerp_pairs, min_rows=0, streams=False)
-flat_twin(nlerp_strided, nlerp_pairs, min_rows=0, streams=False)
+# a batch of one CHUNK is one unit of the threaded loop: serial, whatever its cost
+flat_twin(slerp_strided, slerp_pairs, min_rows=0, streams=False, chunk=CHUNK)
+flat_twin(nlerp_strided, nlerp_pairs, min_rows=0, streams=False, chunk=CHUNK)
 
 
 @batch
