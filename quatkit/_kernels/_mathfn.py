@@ -251,15 +251,20 @@ def sincosf(x):
 def sincos_into(x, s, c):
     """``s[i], c[i] = sin x[i], cos x[i]`` over 1-D arrays (``sincos`` accuracy).
 
-    The first pass uses :func:`sincos_fast` and vectorises for contiguous arrays; the
-    second recomputes the elements beyond ``SINCOS_MAX`` with the C library.
+    The first pass uses :func:`sincos_fast` and vectorises for contiguous arrays, and
+    counts the elements beyond ``SINCOS_MAX`` (or NaN); only when there are any does the
+    second recompute them with the C library (a scan with a call in it stays scalar: it
+    cost a third of the whole).
     """
     n = x.shape[0]
+    outside = 0
     for i in range(n):
         s[i], c[i] = sincos_fast(x[i])
-    for i in range(n):
-        if abs(x[i]) > SINCOS_MAX:
-            s[i], c[i] = _libm_sincos(x[i])
+        outside += 0 if abs(x[i]) <= SINCOS_MAX else 1
+    if outside:
+        for i in range(n):
+            if abs(x[i]) > SINCOS_MAX:
+                s[i], c[i] = _libm_sincos(x[i])
 
 
 # --------------------------------------------------------------------------------------
