@@ -267,6 +267,27 @@ def sincos_into(x, s, c):
                 s[i], c[i] = _libm_sincos(x[i])
 
 
+@scalar
+def sincos_scaled_into(a, k, s, c):
+    """``s[i], c[i] = sin(k a[i]), cos(k a[i])`` (``k a[i]`` in float64, as
+    :func:`sincos_into` of that product: the same bits) in one pass, without the array of
+    products; returns how many ``k a[i]`` are not finite."""
+    n = a.shape[0]
+    outside = 0
+    bad = 0
+    for i in range(n):
+        x = k * a[i]
+        s[i], c[i] = sincos_fast(x)
+        outside += 0 if abs(x) <= SINCOS_MAX else 1
+        bad += 0 if x - x == 0.0 else 1
+    if outside:
+        for i in range(n):
+            x = k * a[i]
+            if abs(x) > SINCOS_MAX:
+                s[i], c[i] = _libm_sincos(x)
+    return bad
+
+
 # --------------------------------------------------------------------------------------
 # atan2.
 #

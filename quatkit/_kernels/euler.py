@@ -13,7 +13,14 @@ from numba import prange
 from ._jit import batch, inline, scalar
 from ._layout import quat_row, quat_rows
 from ._layout import row_step as _step
-from ._mathfn import atan2_into, atan2_lite, atan2_lite_nonneg, sincos, sincos_into
+from ._mathfn import (
+    atan2_into,
+    atan2_lite,
+    atan2_lite_nonneg,
+    sincos,
+    sincos_into,
+    sincos_scaled_into,
+)
 from ._scalar import qmul
 from ._store import BLOCK
 
@@ -39,6 +46,13 @@ def from_euler(angles, axes, intrinsic, scale, out):
         sn = np.empty(m * k)
         cs = np.empty(m * k)
         nb = 0
+        if k == 3 and angles.flags.c_contiguous:
+            # the block's angles are one contiguous run: the half angles' sines and
+            # cosines in one pass (same bits as the three passes below)
+            nb = sincos_scaled_into(angles[lo : lo + m].reshape(-1), half, sn, cs)
+            _compose3(sn, cs, axes[0], axes[1], axes[2], intrinsic, out[lo : lo + m])
+            bad += nb
+            continue
         if k == 3:
             nb = _halves3(angles[lo : lo + m], half, h)
         else:
