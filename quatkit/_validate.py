@@ -289,11 +289,19 @@ def raise_zero_length(a: np.ndarray, name: str, what: str, need: str):
         )
 
 
+def _squared_norms(q: np.ndarray) -> np.ndarray:
+    """``‖q‖²`` in the precision the kernels square in: float32 for float32 input (its
+    squares overflow from components of ~1.8e19 and vanish below ~1e-23), else float64."""
+    w = q.astype(F32 if q.dtype == F32 else F64, copy=False)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        return np.einsum("...i,...i->...", w, w)
+
+
 def raise_bad_quat(q: np.ndarray, name: str = "q", need: str = "a rotation"):
     """Raise for the NaN/inf or zero-norm quaternions in ``q`` (called after a kernel
     reported some)."""
     raise_nonfinite(q, name)
-    n2 = np.einsum("...i,...i->...", q.astype(F64), q.astype(F64))
+    n2 = _squared_norms(q)
     zero = ~np.any(q != 0, axis=-1)
     if zero.any():
         count, first = first_bad(zero)
@@ -323,8 +331,7 @@ def raise_first_bad(items, need: str) -> None:
     for a, name, core in items:
         a = np.asarray(a)
         if core == 4:
-            with np.errstate(over="ignore", invalid="ignore"):
-                n2 = np.einsum("...i,...i->...", a.astype(F64), a.astype(F64))
+            n2 = _squared_norms(a)
             if not (np.isfinite(a).all() and (n2 > 0).all() and np.isfinite(n2).all()):
                 raise_bad_quat(a, name, need)
         else:

@@ -283,3 +283,16 @@ def test_batch_rotation_by_tiny_and_huge_norms(dtype, scales, n):
             np.testing.assert_allclose(inplace, want, atol=atol)
             strided = np.repeat(qs, 2, axis=0)[::2]
             np.testing.assert_allclose(qk.rotate(strided, v, inverse=inverse), want, atol=atol)
+
+
+@pytest.mark.parametrize("name", ["inverse", "to_matrix"])
+@pytest.mark.parametrize(
+    ("scale", "words"), [(1e20, "norm overflows"), (1e-25, "squared norm underflows")]
+)
+def test_float32_squares_out_of_range_are_named_with_their_row(name, scale, words):
+    # the float32 kernels square in float32: the report must find the same rows
+    q = np.tile(np.array([0.1, 0.2, 0.3, 0.9], np.float32), (100, 1))
+    q[37] *= np.float32(scale)
+    pattern = rf"`q` contains 1 quaternion\(s\) whose {words} \(first at index 37\)"
+    with pytest.raises(ValueError, match=pattern):
+        getattr(qk, name)(q)

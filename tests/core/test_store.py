@@ -245,10 +245,10 @@ def test_flat_unary_kernels_have_the_bits_of_the_row_kernels(name, dtype):
     fn = getattr(qk, name)
     wide = np.empty((N, 8), dtype)
     wide[:, ::2] = q  # a strided view: the 2-D kernel
-    if bad:  # float32 squares of 1e20 overflow: refused, by either path
+    if bad:  # float32 squares of 1e20 overflow: refused, by either path, with the row
         assert name == "inverse" and dtype == np.float32
         for arg in (q, wide[:, ::2]):
-            with pytest.raises(ValueError, match="`q`"):
+            with pytest.raises(ValueError, match=r"norm overflows \(first at index 1500\)"):
                 fn(arg)
         return
     np.testing.assert_array_equal(fn(q), rows)
