@@ -14,7 +14,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import batch, flat_twin, scalar, serial
-from .._layout import put4, row4
+from .._layout import put4, put_quat, quat_row, row4
 from .._scalar import finite4, qexp, qmul, valid_rotation
 from ._slerp import (
     nlerp_call,
@@ -99,7 +99,8 @@ def _redo_slerp(af, bf, t, of, flags):
     if redo:
         for i in range(t.shape[0]):
             if flags[i] & 2:
-                _put_flat(of, i, slerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
+                r = slerp_exact_call(quat_row(af, i), quat_row(bf, i), t[i])[0]
+                put_quat(of, i, r[0], r[1], r[2], r[3])
     return bad
 
 
@@ -109,23 +110,9 @@ def _redo_nlerp(af, bf, t, of, flags):
     if redo:
         for i in range(t.shape[0]):
             if flags[i] & 2:
-                _put_flat(of, i, nlerp_exact_call(_flat4(af, i), _flat4(bf, i), t[i])[0])
+                r = nlerp_exact_call(quat_row(af, i), quat_row(bf, i), t[i])[0]
+                put_quat(of, i, r[0], r[1], r[2], r[3])
     return bad
-
-
-@scalar
-def _flat4(f, i):
-    j = 4 * i
-    return (f[j], f[j + 1], f[j + 2], f[j + 3])
-
-
-@scalar
-def _put_flat(of, i, r):
-    j = 4 * i
-    of[j] = r[0]
-    of[j + 1] = r[1]
-    of[j + 2] = r[2]
-    of[j + 3] = r[3]
 
 
 @batch
