@@ -95,12 +95,38 @@ def qlog(a):
     r = math.sqrt(r2)
     n = math.sqrt(r2 + w * w)
     lw = math.log(n)
+    if tiny_vector(r2, x, y, z):
+        r, ux, uy, uz = unit3_scaled(x, y, z)
+        th = math.atan2(r, w)
+        return (th * ux, th * uy, th * uz, lw)
     if r == 0.0:
         if w < 0.0:
             return (math.pi, 0.0, 0.0, lw)
         return (0.0, 0.0, 0.0, lw)
     k = math.atan2(r, w) / r
     return (k * x, k * y, k * z, lw)
+
+
+@scalar
+def tiny_vector(r2, x, y, z):
+    """Whether the vector part ``(x, y, z)`` is not zero but its squared norm ``r2`` has
+    lost precision or underflowed (in the precision of ``r2``): then its length and
+    direction come from :func:`unit3_scaled` (``log((1e-160, 0, 0, -1))`` was
+    ``(3.14161, 0, 0, 0)`` from the rounded square's root)."""
+    T = type(r2)
+    lim = T(2.0**-120) if T(1.0) + T(1e-10) == T(1.0) else T(2.0**-1000)
+    return (r2 < lim) & ((abs(x) + abs(y) + abs(z)) > T(0.0))
+
+
+@scalar
+def unit3_scaled(x, y, z):
+    """``(r, x/r, y/r, z/r)`` of a non-zero 3-vector in float64, its components scaled
+    exactly by a power of two first, so that no square under- or overflows."""
+    x, y, z = np.float64(x), np.float64(y), np.float64(z)
+    e = math.frexp(max(abs(x), abs(y), abs(z)))[1]
+    xs, ys, zs = math.ldexp(x, -e), math.ldexp(y, -e), math.ldexp(z, -e)
+    rs = math.sqrt(xs * xs + ys * ys + zs * zs)
+    return math.ldexp(rs, e), xs / rs, ys / rs, zs / rs
 
 
 @scalar

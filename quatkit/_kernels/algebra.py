@@ -18,6 +18,8 @@ from ._scalar import (
     qangle,
     qconj,
     qmul,
+    tiny_vector,
+    unit3_scaled,
     valid_rotation,
 )
 from ._store import BLOCK, fence, put
@@ -336,10 +338,12 @@ def log(a, out):
         nm = np.empty(m)
         lg = np.empty(m)
         nb = 0
+        tiny = False
         for i in range(m):
             x, y, z, w = quat_row(a, lo + i)
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
+            tiny = tiny | tiny_vector(x * x + y * y + z * z, x, y, z)
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
             nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
@@ -352,6 +356,13 @@ def log(a, out):
             k = at[i] / (1.0 if zero else r)
             l0 = (math.pi if w < 0.0 else 0.0) if zero else k * x
             put_quat(out, lo + i, l0, 0.0 if zero else k * y, 0.0 if zero else k * z, lg[i])
+        if tiny:  # vector parts whose squares lost precision, again from scaled components
+            for i in range(m):
+                x, y, z, w = quat_row(a, lo + i)
+                if tiny_vector(x * x + y * y + z * z, x, y, z):
+                    r, ux, uy, uz = unit3_scaled(x, y, z)
+                    th = math.atan2(r, w)
+                    put_quat(out, lo + i, th * ux, th * uy, th * uz, lg[i])
         bad += nb
     return bad
 
@@ -381,11 +392,13 @@ def power(a, t, out):
         nm = np.empty(m)
         lg = np.empty(m)
         nb = 0
+        tiny = False
         for i in range(m):
             x, y, z, w = quat_row(a, (lo + i) * sa)
             ti = t[(lo + i) * st]
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (ti - ti == 0.0) else 1
+            tiny = tiny | tiny_vector(x * x + y * y + z * z, x, y, z)
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
             nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
@@ -405,6 +418,16 @@ def power(a, t, out):
             c = (e * xs[i]) * math.copysign(1.0, t[(lo + i) * st]) / (1.0 if zero else r)
             c0 = (c if w < 0.0 else 0.0) if zero else c * x
             put_quat(out, lo + i, c0, 0.0 if zero else c * y, 0.0 if zero else c * z, e * lg[i])
+        if tiny:  # as in log
+            for i in range(m):
+                x, y, z, w = quat_row(a, (lo + i) * sa)
+                if tiny_vector(x * x + y * y + z * z, x, y, z):
+                    ti = t[(lo + i) * st]
+                    r, ux, uy, uz = unit3_scaled(x, y, z)
+                    ph = abs(ti) * math.atan2(r, w)
+                    e = at[i]
+                    c = e * math.sin(ph) * math.copysign(1.0, ti)
+                    put_quat(out, lo + i, c * ux, c * uy, c * uz, e * math.cos(ph))
         bad += nb
     return bad
 

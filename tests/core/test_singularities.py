@@ -139,6 +139,45 @@ def test_log_near_plus_and_minus_one(dtype, d):
         np.testing.assert_allclose(got[:, :3], n * length, rtol=0, atol=tol(dtype) * length)
 
 
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+@pytest.mark.parametrize("w", [-1.0, -0.3, 1.0])
+@pytest.mark.parametrize("n", [1, 3 * 1024 + 5], ids=["one", "batch"])
+def test_log_and_power_of_a_vector_part_whose_squares_underflow(dtype, w, n):
+    # |u| from 1e-150 down to the smallest subnormal: its squares lose precision or vanish,
+    # and log((1e-160, 0, 0, -1)) was (3.14161, 0, 0, 0) from the rounded square's root
+    rng = np.random.default_rng(7)
+    lo = -43 if dtype == np.float32 else -322
+    hi = -20 if dtype == np.float32 else -150
+    u = _axes(rng, n) * 10.0 ** rng.uniform(lo, hi, (n, 1))
+    q = np.concatenate([u, np.full((n, 1), w)], 1).astype(dtype)
+    u64 = q[:, :3].astype(np.float64)
+    keep = np.abs(u64).max(1) > 0  # a component that survived the cast
+    # the direction from components scaled exactly by a power of two (a subnormal |u|
+    # has fewer significant bits than its components' ratios need)
+    e = np.frexp(np.where(keep, np.abs(u64).max(1), 1.0))[1][:, None]
+    s = np.ldexp(u64, -e)
+    rs = np.linalg.norm(s, axis=1)
+    axis = s[keep] / rs[keep, None]
+    r = np.ldexp(rs, e[:, 0])
+    theta = np.arctan2(r, float(dtype(w)))
+    lq = qk.log(q)
+    got = lq.astype(np.float64)
+    sub = 4 * float(np.finfo(dtype).smallest_subnormal)  # results that are subnormal too
+    np.testing.assert_allclose(got[keep, :3], axis * theta[keep, None], rtol=tol(dtype),
+                               atol=sub)  # fmt: skip
+    np.testing.assert_allclose(got[:, 3], math.log(abs(float(dtype(w)))), atol=tol(dtype))
+    p = qk.power(q, 0.5).astype(np.float64)
+    half = theta[keep] / 2
+    scale = math.sqrt(abs(float(dtype(w))))
+    np.testing.assert_allclose(p[keep, :3], scale * axis * np.sin(half)[:, None],
+                               rtol=4 * tol(dtype), atol=sub)  # fmt: skip
+    np.testing.assert_allclose(p[keep, 3], scale * np.cos(half), atol=tol(dtype))
+    if w < 0:  # q and its exp(log(q)) name the same quaternion, as everywhere else
+        np.testing.assert_allclose(qk.exp(lq).astype(np.float64), q.astype(np.float64),
+                                   atol=4 * tol(dtype))  # fmt: skip
+    np.testing.assert_array_equal(qk.log(q[0]), lq[0])  # one quaternion: the same answer
+
+
 # --- slerp and squad near equal and antipodal pairs ------------------------------------
 
 
