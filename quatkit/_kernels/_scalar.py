@@ -49,11 +49,13 @@ def qrotate(q, v):
     """Rotate the 3-vector ``v`` by ``q/‖q‖``: the vector part of ``q ⊗ (v, 0) ⊗ q⁻¹``.
 
     Uses ``v + 2/‖q‖² (w (u×v) + u×(u×v))`` with ``u`` the vector part: 15 multiplies
-    instead of two full products, and exact for non-unit ``q`` (no scaling).
+    instead of two full products, and exact for non-unit ``q`` (no scaling). Computed in
+    the precision of ``q`` (a float64 ``2.0`` would turn float32 work into float64 and
+    halve the vector width: ``benchmarks/bench_plainloop.py``, float32 rows).
     """
     x, y, z, w = q[0], q[1], q[2], q[3]
     vx, vy, vz = v[0], v[1], v[2]
-    s = 2.0 / (x * x + y * y + z * z + w * w)
+    s = type(x)(2.0) / (x * x + y * y + z * z + w * w)
     c1x = y * vz - z * vy
     c1y = z * vx - x * vz
     c1z = x * vy - y * vx

@@ -45,19 +45,42 @@ def multiply(a, b, out):
 
 @scalar
 def _multiply_block(af, bf, of, stream):
-    """One block of :func:`multiply_pairs`, indexed from 0 (so that LLVM vectorises)."""
-    bad = 0
+    """One block of :func:`multiply_pairs`, indexed from 0 (so that LLVM vectorises).
+    The loop only ORs a flag (see :func:`_count_bad4`); bad rows are counted after it."""
+    odd = False
     for n in range(of.shape[0] // 4):
         j = 4 * n
         p = (af[j], af[j + 1], af[j + 2], af[j + 3])
         q = (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
-        bad += 0 if (finite4(p) and finite4(q)) else 1
+        odd = odd | (not finite4(p)) | (not finite4(q))
         r = qmul(p, q)
         put(of, j, r[0], stream)
         put(of, j + 1, r[1], stream)
         put(of, j + 2, r[2], stream)
         put(of, j + 3, r[3], stream)
     fence(stream)
+    return _count_bad4(af, bf, 0.0) if odd else 0
+
+
+@scalar
+def _count_bad4(af, bf, lo):
+    """The rows of the flat quaternions ``af`` (and ``bf``, unless it is None) that are
+    not finite, or, with ``lo > 0``, whose squared norm is not in ``(lo, inf)``. Counted
+    here, after a block's loop has only ORed a flag: an integer count beside float32
+    arithmetic halves the loop's vector width (``python benchmarks/bench_plainloop.py``,
+    float32 rows)."""
+    bad = 0
+    for n in range(af.shape[0] // 4):
+        j = 4 * n
+        p = (af[j], af[j + 1], af[j + 2], af[j + 3])
+        if lo > 0.0:
+            n2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]
+            ok = (n2 > 0.0) & (n2 < math.inf)
+        else:
+            ok = finite4(p)
+        if bf is not None:
+            ok = ok & finite4((bf[j], bf[j + 1], bf[j + 2], bf[j + 3]))
+        bad += 0 if ok else 1
     return bad
 
 
@@ -127,17 +150,17 @@ def inverse(a, out):
 
 @scalar
 def _conjugate_block(af, of, stream):
-    bad = 0
+    odd = False
     for n in range(of.shape[0] // 4):
         j = 4 * n
         p = (af[j], af[j + 1], af[j + 2], af[j + 3])
-        bad += 0 if finite4(p) else 1
+        odd = odd | (not finite4(p))
         put(of, j, -p[0], stream)
         put(of, j + 1, -p[1], stream)
         put(of, j + 2, -p[2], stream)
         put(of, j + 3, p[3], stream)
     fence(stream)
-    return bad
+    return _count_bad4(af, None, 0.0) if odd else 0
 
 
 @batch
@@ -154,18 +177,18 @@ def conjugate_pairs(af, of, stream):
 
 @scalar
 def _inverse_block(af, of, stream):
-    bad = 0
+    odd = False
     for n in range(of.shape[0] // 4):
         j = 4 * n
         x, y, z, w = af[j], af[j + 1], af[j + 2], af[j + 3]
         n2 = x * x + y * y + z * z + w * w
-        bad += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
+        odd = odd | (not ((n2 > 0.0) & (n2 < math.inf)))
         put(of, j, -x / n2, stream)
         put(of, j + 1, -y / n2, stream)
         put(of, j + 2, -z / n2, stream)
         put(of, j + 3, w / n2, stream)
     fence(stream)
-    return bad
+    return _count_bad4(af, None, 1.0) if odd else 0
 
 
 @batch
@@ -185,19 +208,20 @@ def _normalize_block(af, of, stream):
     """The common case in one vectorised pass; rows whose squares under- or overflow
     (counted first: LLVM would if-convert a loop that always ran) again by the 2-D
     kernel's scaled path."""
-    far = 0
+    far = False
     for n in range(of.shape[0] // 4):
         j = 4 * n
         x, y, z, w = af[j], af[j + 1], af[j + 2], af[j + 3]
+        T = type(x)
         n2 = x * x + y * y + z * z + w * w
-        far += 0 if (n2 > 1e-30) & (n2 < 1e30) else 1
-        k = 1.0 / math.sqrt(n2)
+        far = far | (not ((n2 > T(1e-30)) & (n2 < T(1e30))))
+        k = T(1.0) / math.sqrt(n2)
         put(of, j, x * k, stream)
         put(of, j + 1, y * k, stream)
         put(of, j + 2, z * k, stream)
         put(of, j + 3, w * k, stream)
     fence(stream)
-    if far == 0:
+    if not far:
         return 0
     m = of.shape[0] // 4
     return _normalize_rows(af.reshape(m, 4), of.reshape(m, 4))
@@ -233,8 +257,9 @@ def normalize(a, out):
     bad = 0
     for i in prange(out.shape[0]):
         x, y, z, w = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
+        T = type(x)
         n2 = x * x + y * y + z * z + w * w
-        if not (n2 > 1e-30 and n2 < 1e30):
+        if not (n2 > T(1e-30) and n2 < T(1e30)):
             # squares that under- or overflow (a norm of 1e-200 or 1e200): divide by the
             # largest component first; only zero and non-finite input is refused
             s = pow2_scaled((x, y, z, w))
@@ -246,8 +271,9 @@ def normalize(a, out):
             out[i, 2] = s[2] * k64
             out[i, 3] = s[3] * k64
             continue
-        # one division, four products: within 1 ulp of dividing each component
-        k = 1.0 / math.sqrt(n2)
+        # one division, four products, in the input's precision: within 1 ulp of
+        # dividing each component
+        k = T(1.0) / math.sqrt(n2)
         out[i, 0] = x * k
         out[i, 1] = y * k
         out[i, 2] = z * k

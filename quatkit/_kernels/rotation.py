@@ -90,34 +90,37 @@ def _rotate_pairs_rescued(qf, vf, of, sign, stream):
 def _rotate_pairs_block(qf, vf, of, sign, stream):
     """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises). A
     block with a quaternion whose squared norm under- or overflows in its precision (or
-    is not finite) is done again row by row (:func:`_rotate_pairs_rescued`); when the
-    result overwrites the vectors (in place) that is found by a scan first."""
+    is not finite), or with a non-finite vector, is done again row by row
+    (:func:`_rotate_pairs_rescued`, which counts); when the result overwrites the
+    vectors (in place) that is found by a scan first. The fast loop only ORs a flag: an
+    integer count beside float32 arithmetic halves the vector width (float32 ran 2.7
+    against 1.1 ns a row in cache with a count, Intel Xeon)."""
     if vf.ctypes.data == of.ctypes.data:  # in place: the vectors will be gone
-        nfar = 0
+        odd = False
         for n in range(of.shape[0] // 3):
             i = 4 * n
+            j = 3 * n
             x, y, z, w = qf[i], qf[i + 1], qf[i + 2], qf[i + 3]
-            nfar += 1 if _far(x * x + y * y + z * z + w * w) else 0
-        if nfar:
+            u = (vf[j], vf[j + 1], vf[j + 2])
+            odd = odd | _far(x * x + y * y + z * z + w * w) | (not finite3(u))
+        if odd:
             return _rotate_pairs_rescued(qf, vf, of, sign, stream)
-    nfar = 0
-    badv = 0
+    odd = False
     for n in range(of.shape[0] // 3):
         i = 4 * n
         j = 3 * n
         w = qf[i + 3]
         p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
         u = (vf[j], vf[j + 1], vf[j + 2])
-        nfar += 1 if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) else 0
-        badv += 0 if finite3(u) else 1
+        odd = odd | _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) | (not finite3(u))
         r = qrotate(p, u)
         put(of, j, r[0], stream)
         put(of, j + 1, r[1], stream)
         put(of, j + 2, r[2], stream)
     fence(stream)
-    if nfar:  # not in place: the vectors are intact, so the block can be done again
+    if odd:  # not in place (the scan above ruled it out): the vectors are intact
         return _rotate_pairs_rescued(qf, vf, of, sign, stream)
-    return badv
+    return 0
 
 
 @batch
@@ -180,16 +183,21 @@ NO_SHIFT = (0.0, 0.0, 0.0)
 
 @scalar
 def _rotate_one_block(m, c, d, shift, vf, of, stream):
-    """One block of :func:`rotate_one_flat`, indexed from 0 (so that LLVM vectorises)."""
+    """One block of :func:`rotate_one_flat`, indexed from 0 (so that LLVM vectorises);
+    the loop only ORs a flag, non-finite vectors are counted after it (see
+    :func:`_rotate_pairs_block`)."""
     m00, m01, m02 = m[0, 0], m[0, 1], m[0, 2]
     m10, m11, m12 = m[1, 0], m[1, 1], m[1, 2]
     m20, m21, m22 = m[2, 0], m[2, 1], m[2, 2]
     nv = 0
+    if vf.ctypes.data == of.ctypes.data:  # in place: count before the vectors are gone
+        nv = _count_nonfinite3(vf)
+    odd = False
     if shift:
         for i in range(of.shape[0] // 3):
             j = 3 * i
             x, y, z = vf[j], vf[j + 1], vf[j + 2]
-            nv += 0 if finite3((x, y, z)) else 1
+            odd = odd | (not finite3((x, y, z)))
             x, y, z = x - c[0], y - c[1], z - c[2]
             put(of, j, (m00 * x + m01 * y + m02 * z) + d[0], stream)
             put(of, j + 1, (m10 * x + m11 * y + m12 * z) + d[1], stream)
@@ -198,11 +206,23 @@ def _rotate_one_block(m, c, d, shift, vf, of, stream):
         for i in range(of.shape[0] // 3):
             j = 3 * i
             x, y, z = vf[j], vf[j + 1], vf[j + 2]
-            nv += 0 if finite3((x, y, z)) else 1
+            odd = odd | (not finite3((x, y, z)))
             put(of, j, m00 * x + m01 * y + m02 * z, stream)
             put(of, j + 1, m10 * x + m11 * y + m12 * z, stream)
             put(of, j + 2, m20 * x + m21 * y + m22 * z, stream)
     fence(stream)
+    if not odd or vf.ctypes.data == of.ctypes.data:
+        return nv
+    return _count_nonfinite3(vf)
+
+
+@scalar
+def _count_nonfinite3(vf):
+    """The non-finite vectors of the flat ``vf``."""
+    nv = 0
+    for i in range(vf.shape[0] // 3):
+        j = 3 * i
+        nv += 0 if finite3((vf[j], vf[j + 1], vf[j + 2])) else 1
     return nv
 
 
