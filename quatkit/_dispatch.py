@@ -73,13 +73,6 @@ def stream(out: np.ndarray, inputs: tuple = (), n: int | None = None):
     return stream_flag(out.nbytes, out, inputs)
 
 
-def _full(n: int, arrays) -> bool:
-    for a in arrays:
-        if a.shape[0] != n or not a.flags.c_contiguous:
-            return False
-    return True
-
-
 def rows(
     kernel,
     n: int,
@@ -95,17 +88,36 @@ def rows(
     that are not rows, such as one matrix). Full C-contiguous batches go to the kernel's
     flat twin where it has one and its conditions hold."""
     twin = kernel.flat
-    if twin is not None and threads and n >= twin.min_rows and _full(n, inputs + (out,)):
-        # (a list, not a generator: this path runs on every call from 64 rows on)
-        fo = out.reshape(-1)
-        fi = [a.reshape(-1) for a in inputs]
-        parts = n // twin.chunk
-        if not twin.streams:
-            return variant(twin.kernel, n * cost, parts)(*lead, *fi, fo, *extra)
-        # the size test first (cheap); _store.STREAM_BYTES is read at call time (warmup sets it)
-        nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
-        if nt or not twin.stream_only:
-            return variant(twin.kernel, n * cost, parts)(*lead, *fi, fo, *extra, nt)
+    if (
+        twin is not None
+        and threads
+        and n >= twin.min_rows
+        and out.shape[0] == n
+        and out.flags.c_contiguous
+    ):
+        for a in inputs:
+            if a.shape[0] != n or not a.flags.c_contiguous:
+                break
+        else:  # every input full: the flat twin
+            fo = out.reshape(-1)
+            # threaded as variant() decides, written out: this runs on every call from
+            # 64 rows on, and each Python step here is ~0.1 us of a 3 us call at 10**3
+            k = (
+                twin.kernel.parallel
+                if n * cost >= PARALLEL_THRESHOLD and n >= 2 * twin.chunk
+                else twin.kernel.serial
+            )
+            if len(inputs) == 1:
+                fi = (inputs[0].reshape(-1),)
+            else:
+                fi = [a.reshape(-1) for a in inputs]
+            if not twin.streams:
+                return k(*lead, *fi, fo, *extra)
+            # the size test first (cheap); _store.STREAM_BYTES is read at call time
+            # (warmup sets it)
+            nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
+            if nt or not twin.stream_only:
+                return k(*lead, *fi, fo, *extra, nt)
     if threads and n * cost >= PARALLEL_THRESHOLD:
         return kernel.parallel(*lead, *inputs, out, *extra)
     return kernel.serial(*lead, *inputs, out, *extra)
@@ -150,6 +162,16 @@ def run_unary(
     ``need`` says what a bad element means: ``None`` means only NaN/inf are refused,
     otherwise zero-norm quaternions are refused too, with ``need`` in the message.
     """
+    if out is None and type(q) is _ND:  # the cheap path: a float 2-D ndarray
+        dt = q.dtype
+        sh = q.shape
+        if (dt is F64 or dt is F32) and len(sh) == 2 and sh[1] == cin:
+            n = sh[0]
+            o = np.empty((n,) + cout, dt)
+            if n and rows(kernel, n, (q,), o, *extra):
+                _report(q, name, cin, need)
+                raise ValueError(f"`{name}` contains invalid values.")  # pragma: no cover
+            return o
     a = as_last(q, cin, name)
     bshape = a.shape[:-1]
     o, fo = prepare_out(out, bshape, cout, a.dtype, (a,))
