@@ -115,9 +115,16 @@ def tiny_vector(r2, x, y, z):
     lost precision or underflowed (in the precision of ``r2``): then its length and
     direction come from :func:`unit3_scaled` (``log((1e-160, 0, 0, -1))`` was
     ``(3.14161, 0, 0, 0)`` from the rounded square's root)."""
+    return tiny_square(r2) & ((abs(x) + abs(y) + abs(z)) > type(r2)(0.0))
+
+
+@scalar
+def tiny_square(r2):
+    """Whether a squared norm is below the range where it keeps full precision (in its
+    precision); the first half of :func:`tiny_vector`, enough for a block's flag (the
+    rows are told apart in the pass it triggers)."""
     T = type(r2)
-    lim = T(2.0**-120) if T(1.0) + T(1e-10) == T(1.0) else T(2.0**-1000)
-    return (r2 < lim) & ((abs(x) + abs(y) + abs(z)) > T(0.0))
+    return r2 < (T(2.0**-120) if T(1.0) + T(1e-10) == T(1.0) else T(2.0**-1000))
 
 
 @scalar

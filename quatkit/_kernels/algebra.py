@@ -18,6 +18,7 @@ from ._scalar import (
     qangle,
     qconj,
     qmul,
+    tiny_square,
     tiny_vector,
     unit3_scaled,
     valid_rotation,
@@ -369,7 +370,7 @@ def log(a, out):
             x, y, z, w = quat_row(a, lo + i)
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
-            tiny = tiny | tiny_vector(x * x + y * y + z * z, x, y, z)
+            tiny = tiny | tiny_square(x * x + y * y + z * z)
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
             nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
@@ -424,7 +425,7 @@ def power(a, t, out):
             ti = t[(lo + i) * st]
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (ti - ti == 0.0) else 1
-            tiny = tiny | tiny_vector(x * x + y * y + z * z, x, y, z)
+            tiny = tiny | tiny_square(x * x + y * y + z * z)
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
             nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
