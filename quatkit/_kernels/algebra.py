@@ -365,12 +365,12 @@ def log(a, out):
         nm = np.empty(m)
         lg = np.empty(m)
         nb = 0
-        tiny = False
+        nt = 0  # rows whose vector part may need the scaled path
         for i in range(m):
             x, y, z, w = quat_row(a, lo + i)
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) else 1
-            tiny = tiny | tiny_square(x * x + y * y + z * z)
+            nt += 1 if tiny_square(x * x + y * y + z * z) else 0
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
             nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
@@ -383,7 +383,7 @@ def log(a, out):
             k = at[i] / (1.0 if zero else r)
             l0 = (math.pi if w < 0.0 else 0.0) if zero else k * x
             put_quat(out, lo + i, l0, 0.0 if zero else k * y, 0.0 if zero else k * z, lg[i])
-        if tiny:  # vector parts whose squares lost precision, again from scaled components
+        if nt:  # vector parts whose squares lost precision, again from scaled components
             for i in range(m):
                 x, y, z, w = quat_row(a, lo + i)
                 if tiny_vector(x * x + y * y + z * z, x, y, z):
@@ -419,13 +419,13 @@ def power(a, t, out):
         nm = np.empty(m)
         lg = np.empty(m)
         nb = 0
-        tiny = False
+        nt = 0  # rows whose vector part may need the scaled path
         for i in range(m):
             x, y, z, w = quat_row(a, (lo + i) * sa)
             ti = t[(lo + i) * st]
             n2 = x * x + y * y + z * z + w * w
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (ti - ti == 0.0) else 1
-            tiny = tiny | tiny_square(x * x + y * y + z * z)
+            nt += 1 if tiny_square(x * x + y * y + z * z) else 0
             ys[i] = math.sqrt(x * x + y * y + z * z)
             xs[i] = w
             nm[i] = math.sqrt((x * x + y * y + z * z) + w * w)
@@ -445,7 +445,7 @@ def power(a, t, out):
             c = (e * xs[i]) * math.copysign(1.0, t[(lo + i) * st]) / (1.0 if zero else r)
             c0 = (c if w < 0.0 else 0.0) if zero else c * x
             put_quat(out, lo + i, c0, 0.0 if zero else c * y, 0.0 if zero else c * z, e * lg[i])
-        if tiny:  # as in log
+        if nt:  # as in log
             for i in range(m):
                 x, y, z, w = quat_row(a, (lo + i) * sa)
                 if tiny_vector(x * x + y * y + z * z, x, y, z):
