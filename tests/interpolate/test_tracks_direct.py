@@ -52,3 +52,29 @@ def test_a_bad_key_is_reported_even_where_no_sample_falls():
     keys[1, 40] = np.nan
     with pytest.raises(ValueError, match="keys"):
         qk.sample_tracks(keys, times, [times[0, 0]])
+
+
+@pytest.mark.parametrize("n_samples", [1, 2, 3, 5, 4099, 9001])
+def test_the_sorted_walk_places_every_sample_in_its_segment(n_samples):
+    # sorted samples are placed by a merge with the key times run as four interleaved
+    # chains per chunk of samples: dense and sparse stretches (many samples on one key,
+    # many keys between two samples), repeated samples, samples exactly at key times and
+    # outside the track, any count (chains with no samples at all)
+    rng = np.random.default_rng(n_samples)
+    keys, times = _tracks(2, 3000, seed=n_samples)
+    t = times[0]
+    parts = [
+        rng.uniform(t[10], t[12], n_samples // 3 + 1),  # dense: ~n/6 samples per key
+        rng.choice(t, n_samples // 4 + 1),  # at key times, with repeats
+        rng.uniform(t[0] - 3, t[-1] + 3, n_samples // 3 + 1),  # sparse, and outside
+    ]
+    at = np.sort(np.concatenate(parts))[:n_samples]
+    q = qk.sample_tracks(keys, times, at)
+    for tr in range(2):
+        tt = times[tr]
+        k = np.searchsorted(tt, at, side="right") - 1
+        inside = (k >= 0) & (k < len(tt) - 1)
+        i = k[inside]
+        u = (at[inside] - tt[i]) / (tt[i + 1] - tt[i])
+        np.testing.assert_array_equal(q[tr, inside], qk.slerp(keys[tr, i], keys[tr, i + 1], u))
+        np.testing.assert_array_equal(q[tr, ~inside], keys[tr, np.clip(k[~inside], 0, len(tt) - 1)])

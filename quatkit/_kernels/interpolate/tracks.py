@@ -35,6 +35,10 @@ STEP = 3
 
 KEY_CHUNK = 1024
 SAMPLE_CHUNK = 256
+# samples of one work item of sample_direct: its walk runs four chains of a quarter each,
+# and its scratch rows (2 x 64 KiB) stay in L2 (runs of 256: 6.8 ms for the walk of 10**6
+# samples, of 1024: 5.0, of 2048: 4.5, one thread, Intel Xeon)
+DIRECT_CHUNK = 2048
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 
 
@@ -351,49 +355,56 @@ def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
 # sample). Sorted sample times walk the keys (:func:`_locate`).
 
 
-@serial
-def _direct_eval(keys, idx, us, of, code):
-    """Slerp (code 0) or nlerp of keys ``idx[j]`` and ``idx[j] + 1`` at ``us[j]`` into
-    row ``j`` of the flat ``of``: the key pairs are copied out (a short scalar loop),
-    then the element-wise kernel's vectorised loop runs on them (a loop over gathered
-    rows does not vectorise)."""
-    m = us.shape[0]
-    af = np.empty(4 * m, keys.dtype)
-    bf = np.empty(4 * m, keys.dtype)
-    for j in range(m):
-        i = idx[j]
-        for c in range(4):
-            af[4 * j + c] = keys[i, c]
-            bf[4 * j + c] = keys[i + 1, c]
-    if code == SLERP:
-        _slerp_flat(af, bf, us, of)
-    else:
-        _nlerp_flat(af, bf, us, of)
-
-
-@serial
+@scalar
 def _walk(times, o, nk, xs, ks):
     """``ks[j]`` = index of the last key time ``≤ xs[j]`` in ``times[o:o+nk]`` (-1
-    before the first) for sorted ``xs``: one search for the first sample, then a merge
-    of the samples with the key times (each step passes a key or places a sample), so
-    a sample costs O(1) steps whatever the key spacing, never a search."""
+    before the first) for sorted ``xs``: a merge of the samples with the key times (each
+    step passes a key or places a sample), so a sample costs O(1) steps whatever the key
+    spacing, never a search. Each step waits for the one before it (the next key to
+    compare depends on it), so the samples are cut into four runs, each found by one
+    search and then merged on its own, interleaved in one loop: four independent chains
+    where one kept the core waiting (10**6 samples on 10**6 keys, one thread, runs of
+    2048: 11.6 -> 4.5 ms on the Intel Xeon; six chains 4.6, eight 6.3)."""
     m = xs.shape[0]
-    k = _locate(times, o, nk, xs[0], -1)
-    j = 0
     last = nk - 1
-    while j < m:
-        kn = min(k + 1, last)
-        adv = (k < last) & (times[o + kn] <= xs[j])
-        ks[j] = k
-        k += 1 if adv else 0
-        j += 0 if adv else 1
+    j0, e0 = 0, m // 4
+    j1, e1 = e0, m // 2
+    j2, e2 = e1, 3 * m // 4
+    j3, e3 = e2, m
+    k0 = _locate(times, o, nk, xs[j0], -1) if j0 < e0 else 0
+    k1 = _locate(times, o, nk, xs[j1], -1) if j1 < e1 else 0
+    k2 = _locate(times, o, nk, xs[j2], -1) if j2 < e2 else 0
+    k3 = _locate(times, o, nk, xs[j3], -1) if j3 < e3 else 0
+    while (j0 < e0) | (j1 < e1) | (j2 < e2) | (j3 < e3):
+        if j0 < e0:
+            adv = (k0 < last) & (times[o + min(k0 + 1, last)] <= xs[j0])
+            ks[j0] = k0
+            k0 += 1 if adv else 0
+            j0 += 0 if adv else 1
+        if j1 < e1:
+            adv = (k1 < last) & (times[o + min(k1 + 1, last)] <= xs[j1])
+            ks[j1] = k1
+            k1 += 1 if adv else 0
+            j1 += 0 if adv else 1
+        if j2 < e2:
+            adv = (k2 < last) & (times[o + min(k2 + 1, last)] <= xs[j2])
+            ks[j2] = k2
+            k2 += 1 if adv else 0
+            j2 += 0 if adv else 1
+        if j3 < e3:
+            adv = (k3 < last) & (times[o + min(k3 + 1, last)] <= xs[j3])
+            ks[j3] = k3
+            k3 += 1 if adv else 0
+            j3 += 0 if adv else 1
 
 
 @serial
 def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
     """Samples ``j0:j1`` of track ``tr`` (slerp, nlerp or step): each sample located
-    (walking the keys when the times are sorted), then every sample evaluated by
-    :func:`_direct_eval` (held ones on a valid dummy pair), then the held ones written."""
+    (walking the keys when the times are sorted), its key pair copied out (held samples
+    take a valid dummy pair) with its fraction, then the element-wise kernel's
+    vectorised loop over all of them (a loop over gathered rows does not vectorise),
+    then the held ones written."""
     o = offsets[tr]
     nk = offsets[tr + 1] - o
     row = 0 if at.shape[0] == 1 else tr
@@ -404,7 +415,6 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
     last_pair = keys.shape[0] - 2  # a pair that exists (when there are two keys)
     xs = np.empty(m, times.dtype)
     ks = np.empty(m, np.int64)
-    idx = np.empty(m, np.int64)
     us = np.empty(m, keys.dtype)
     of = out[tr].reshape(-1)[4 * j0 : 4 * j1]
     bad = 0
@@ -428,15 +438,24 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
             k = _locate(times, o, nk, xs[j], k)
             ks[j] = k
     live = 0
-    for j in range(m):
-        k = ks[j]
-        i = o + max(k, 0)
-        held = k < 0 or k == nk - 1 or code == STEP
-        idx[j] = min(i, last_pair) if held else i
-        us[j] = 0.0 if held else (xs[j] - times[i]) / (times[i + 1] - times[i])
-        live += 0 if held else 1
-    if live and code != STEP:
-        _direct_eval(keys, idx, us, of, code)
+    if code != STEP:
+        af = np.empty(4 * m, keys.dtype)
+        bf = np.empty(4 * m, keys.dtype)
+        for j in range(m):
+            k = ks[j]
+            i = o + max(k, 0)
+            held = k < 0 or k == nk - 1
+            us[j] = 0.0 if held else (xs[j] - times[i]) / (times[i + 1] - times[i])
+            live += 0 if held else 1
+            i = min(i, last_pair) if held else i
+            for c in range(4):
+                af[4 * j + c] = keys[i, c]
+                bf[4 * j + c] = keys[i + 1, c]
+        if live:
+            if code == SLERP:
+                _slerp_flat(af, bf, us, of)
+            else:
+                _nlerp_flat(af, bf, us, of)
     if live < m:
         for j in range(m):
             k = ks[j]
@@ -472,7 +491,7 @@ def sample_direct(keys, times, offsets, codes, at, out):
         badk += _bad_keys(keys, lo, min(n, lo + KEY_CHUNK * 16))
     nt = offsets.shape[0] - 1
     ns = at.shape[1]
-    per = (ns + SAMPLE_CHUNK - 1) // SAMPLE_CHUNK
+    per = (ns + DIRECT_CHUNK - 1) // DIRECT_CHUNK
     bad = 0
     outside = 0
     if badk:
@@ -480,9 +499,9 @@ def sample_direct(keys, times, offsets, codes, at, out):
     for w in prange(nt * per):
         wi = np.int64(w)  # the parallel prange index is unsigned
         tr = wi // per
-        j0 = (wi - tr * per) * SAMPLE_CHUNK
+        j0 = (wi - tr * per) * DIRECT_CHUNK
         b, x = _direct_chunk(
-            keys, times, offsets, codes, at, out, tr, j0, min(ns, j0 + SAMPLE_CHUNK)
+            keys, times, offsets, codes, at, out, tr, j0, min(ns, j0 + DIRECT_CHUNK)
         )
         bad += b
         outside += x
