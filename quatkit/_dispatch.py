@@ -21,6 +21,7 @@ import numpy as np
 from ._kernels import _store
 from ._kernels._jit import PARALLEL_THRESHOLD
 from ._kernels._store import stream_flag
+from ._pool import MIN_BYTES, empty
 from ._validate import (
     F32,
     F64,
@@ -167,7 +168,7 @@ def run_unary(
         sh = q.shape
         if (dt is F64 or dt is F32) and len(sh) == 2 and sh[1] == cin:
             n = sh[0]
-            o = np.empty((n,) + cout, dt)
+            o = (empty if n >= _POOL_ROWS else np.empty)((n,) + cout, dt)
             if n and rows(kernel, n, (q,), o, *extra):
                 _report(q, name, cin, need)
                 raise ValueError(f"`{name}` contains invalid values.")  # pragma: no cover
@@ -179,7 +180,7 @@ def run_unary(
     if n == 0:
         return o
     a2 = a if a.ndim == 2 else a.reshape(-1, cin)
-    target = fo if fo is not None else np.empty((n,) + cout, a.dtype)
+    target = fo if fo is not None else empty((n,) + cout, a.dtype)
     bad = rows(kernel, n, (a2,), target, *extra)
     if bad:
         _report(a, name, cin, need)
@@ -188,6 +189,10 @@ def run_unary(
 
 
 _ND = np.ndarray
+# below this many rows no result of the cheap paths (at most a 3x3 float64 matrix, 72
+# bytes, a row) reaches the pool's size: np.empty straight away, without the pool's call
+# (~0.1 us of a 1 us call)
+_POOL_ROWS = MIN_BYTES // 72
 
 
 def fast_pair(a, b, ka: int, kb: int, kout: int):
@@ -212,7 +217,7 @@ def fast_pair(a, b, ka: int, kb: int, kout: int):
         if nb == 2:
             if sb[1] != kb or sb[0] != n:
                 return None
-            o = np.empty((n, kout) if kout else (n,), dt)
+            o = (empty if n >= _POOL_ROWS else np.empty)((n, kout) if kout else (n,), dt)
             return a, b, o, o, n
     elif na == 1:
         if sa[0] != ka:
@@ -226,13 +231,13 @@ def fast_pair(a, b, ka: int, kb: int, kout: int):
         if nb != 2 or sb[1] != kb:
             return None
         n = sb[0]
-        o = np.empty((n, kout) if kout else (n,), dt)
+        o = (empty if n >= _POOL_ROWS else np.empty)((n, kout) if kout else (n,), dt)
         return a, b, o, o, n
     else:
         return None
     if nb != 1 or sb[0] != kb:
         return None
-    o = np.empty((n, kout) if kout else (n,), dt)
+    o = (empty if n >= _POOL_ROWS else np.empty)((n, kout) if kout else (n,), dt)
     return a, b.reshape(1, kb), o, o, n
 
 
@@ -278,7 +283,7 @@ def run_binary(
         return o
     x2 = flat(x, bshape, dt, core=ca)
     y2 = flat(y, bshape, dt, core=cb)
-    target = fo if fo is not None else np.empty((n,) + cout, dt)
+    target = fo if fo is not None else empty((n,) + cout, dt)
     bad = rows(kernel, n, (x2, y2), target, *extra)
     if bad:
         report_pair(x, y, names, cin, need, report)

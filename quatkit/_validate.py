@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._pool import empty
+
 F32 = np.dtype(np.float32)
 F64 = np.dtype(np.float64)
 
@@ -157,7 +159,7 @@ def prepare_out(
     shape = bshape + cshape
     fshape = (-1,) + cshape
     if out is None:
-        o = np.empty(shape, dtype)
+        o = empty(shape, dtype)
         return o, (o if len(bshape) == 1 else o.reshape(fshape))
     if type(out) is not np.ndarray:
         raise TypeError(f"Expected `{name}` to be a numpy.ndarray, got {type(out).__name__}.")

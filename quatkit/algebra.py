@@ -6,6 +6,7 @@ import numpy as np
 
 from ._dispatch import run, run_binary, run_unary, scalarize
 from ._kernels import algebra as _k
+from ._pool import empty
 from ._validate import (
     F32,
     F64,
@@ -353,7 +354,7 @@ def _mean(q: np.ndarray, weights, axis, strict: bool = False) -> np.ndarray:
     if w2 is not None:
         w2 = np.ascontiguousarray(w2)
     nc = max(1, -(-m // _k.MEAN_CHUNK))
-    part = np.empty((g, nc, 10), _F64)
+    part = empty((g, nc, 10), _F64)
     run(_k.outer_sums, g * m, q3, w2 if w2 is not None else np.empty((1, 1)), w2 is not None, part)
     k = (part.sum(axis=1) / max(m, 1))[:, _SYM]
     if strict and not np.isfinite(k).all():
@@ -427,7 +428,7 @@ def approx_equal(a, b, atol=None, degrees: bool = False) -> np.ndarray:
         atol = float(atol) * np.pi / 180
     bshape = batch_shape((qa, 1, "a"), (qb, 1, "b"))
     dt = np.result_type(qa.dtype, qb.dtype)
-    out = np.empty(bshape, dt)
+    out = empty(bshape, dt)
     n = out.size
     if n and run(_k.angle_between, n, flat(qa, bshape, dt), flat(qb, bshape, dt), out.reshape(-1)):
         raise_bad_quat(qa, "a")

@@ -12,6 +12,7 @@ import numpy as np
 
 from ._dispatch import run
 from ._kernels import euler as _k
+from ._pool import empty
 from ._validate import as_bool, as_float, as_quat, raise_bad_quat, raise_nonfinite, shape_text
 
 __all__ = [
@@ -100,7 +101,7 @@ def from_euler(seq: str, angles, degrees: bool = False) -> np.ndarray:
             f"got {shape_text(a.shape)}."
         )
     bshape = a.shape[:-1]
-    o = np.empty(bshape + (4,), a.dtype)
+    o = empty(bshape + (4,), a.dtype)
     n = o.size // 4
     if n == 0:
         return o
@@ -150,8 +151,8 @@ def to_euler(q, seq: str, degrees: bool = False, *, warn: bool = True, return_gi
     qa = as_quat(q, "q")
     i, j, k = _extrinsic_order(seq)
     bshape = qa.shape[:-1]
-    o = np.empty(bshape + (3,), qa.dtype)
-    g = np.empty(bshape, np.uint8)
+    o = empty(bshape + (3,), qa.dtype)
+    g = empty(bshape, np.uint8)
     n = g.size
     locked = 0
     if n:
@@ -240,7 +241,7 @@ def prepare_from_davenport(axes, order, angles, degrees: bool, strict: bool = Fa
     ax3 = ax.reshape(-1, k, 3) if ax.shape[:-2] in ((), bshape) else \
         np.ascontiguousarray(np.broadcast_to(ax, bshape + (k, 3))).reshape(-1, k, 3)  # fmt: skip
     an2 = np.ascontiguousarray(np.broadcast_to(an, bshape + (k,))).reshape(n, k)
-    out = np.empty((n, 4), _F64)
+    out = empty((n, 4), _F64)
     if n:
         bad = run(_k.from_davenport, n, ax3, an2, extrinsic, math.pi / 180 if degrees else 1.0, out)
         if bad and strict:
@@ -285,7 +286,7 @@ def davenport_angles(q, axes, order, degrees: bool, strict: bool = False):
         np.ascontiguousarray(np.broadcast_to(ax, bshape + (3, 3))).reshape(-1, 3, 3)  # fmt: skip
     q2 = q.reshape(-1, 4) if q.shape[:-1] == bshape else \
         np.ascontiguousarray(np.broadcast_to(q, bshape + (4,))).reshape(-1, 4)  # fmt: skip
-    out = np.empty((n, 3), _F64)
+    out = empty((n, 3), _F64)
     locked = 0
     if n:
         if strict:

@@ -35,6 +35,7 @@ import numpy as np
 
 from ._dispatch import rows, run
 from ._kernels import rigid as _k
+from ._pool import empty
 from ._validate import F32, F64, as_float, as_last, raise_nonfinite, shape_text
 
 __all__ = [
@@ -107,8 +108,8 @@ def _compose(q1, t1, q2, t2):
     bshape = _bshape(q1.shape[:-1], t1.shape[:-1], q2.shape[:-1], t2.shape[:-1])
     n = _n(bshape)
     dt = _dtype(q1, t1, q2, t2)
-    qo = np.empty(bshape + (4,), dt)
-    to = np.empty(bshape + (3,), dt)
+    qo = empty(bshape + (4,), dt)
+    to = empty(bshape + (3,), dt)
     if n:
         run(
             _k.compose, n, _rows(q1, bshape, 4), _rows(t1, bshape, 3), _rows(q2, bshape, 4),
@@ -118,8 +119,8 @@ def _compose(q1, t1, q2, t2):
 
 
 def _inverse(q, t):
-    qo = np.empty(q.shape, q.dtype)
-    to = np.empty(t.shape, t.dtype)
+    qo = empty(q.shape, q.dtype)
+    to = empty(t.shape, t.dtype)
     n = q.size // 4
     if n:
         run(_k.inverse, n, q.reshape(-1, 4), t.reshape(-1, 3), qo.reshape(-1, 4),
@@ -132,7 +133,7 @@ def _apply(q, t, v, inverse=False):
     bshape = _bshape(q.shape[:-1], v.shape[:-1])
     n = _n(bshape)
     dt = _dtype(q, t, v)
-    out = np.empty(bshape + (3,), dt)
+    out = empty(bshape + (3,), dt)
     if n == 0:
         return out
     if q.size == 4 and n >= _ONE_MIN:
@@ -158,7 +159,7 @@ def _matrix3(q: np.ndarray) -> np.ndarray:
 
 
 def _to_matrix(q, t):
-    out = np.empty(q.shape[:-1] + (4, 4), _dtype(q, t))
+    out = empty(q.shape[:-1] + (4, 4), _dtype(q, t))
     n = q.size // 4
     if n:
         run(_k.to_matrix, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 4, 4))
@@ -166,8 +167,8 @@ def _to_matrix(q, t):
 
 
 def _from_exp_coords(xi):
-    qo = np.empty(xi.shape[:-1] + (4,), xi.dtype)
-    to = np.empty(xi.shape[:-1] + (3,), xi.dtype)
+    qo = empty(xi.shape[:-1] + (4,), xi.dtype)
+    to = empty(xi.shape[:-1] + (3,), xi.dtype)
     n = qo.size // 4
     if n:
         run(_k.from_exp_coords, n, xi.reshape(-1, 6), qo.reshape(-1, 4), to.reshape(-1, 3))
@@ -175,7 +176,7 @@ def _from_exp_coords(xi):
 
 
 def _to_exp_coords(q, t):
-    out = np.empty(q.shape[:-1] + (6,), _dtype(q, t))
+    out = empty(q.shape[:-1] + (6,), _dtype(q, t))
     n = q.size // 4
     if n:
         run(_k.to_exp_coords, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 6))
@@ -183,7 +184,7 @@ def _to_exp_coords(q, t):
 
 
 def _to_dual_quat(q, t, scalar_first=False):
-    out = np.empty(q.shape[:-1] + (8,), _dtype(q, t))
+    out = empty(q.shape[:-1] + (8,), _dtype(q, t))
     n = q.size // 4
     if n:
         run(_k.to_dual_quat, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 8),
@@ -192,8 +193,8 @@ def _to_dual_quat(q, t, scalar_first=False):
 
 
 def _from_dual_quat(dq, scalar_first=False):
-    qo = np.empty(dq.shape[:-1] + (4,), dq.dtype)
-    to = np.empty(dq.shape[:-1] + (3,), dq.dtype)
+    qo = empty(dq.shape[:-1] + (4,), dq.dtype)
+    to = empty(dq.shape[:-1] + (3,), dq.dtype)
     n = qo.size // 4
     if n:
         run(_k.from_dual_quat, n, dq.reshape(-1, 8), qo.reshape(-1, 4), to.reshape(-1, 3),
@@ -202,7 +203,7 @@ def _from_dual_quat(dq, scalar_first=False):
 
 
 def _normalize_dual_quat(dq, scalar_first=False):
-    out = np.empty(dq.shape, dq.dtype)
+    out = empty(dq.shape, dq.dtype)
     n = dq.size // 8
     if n:
         run(_k.normalize_dual_quat, n, dq.reshape(-1, 8), out.reshape(-1, 8),

@@ -9,6 +9,7 @@ import numpy as np
 
 from ._dispatch import fast_pair, rows, rows2, run, run_binary, run_unary, small_rows, stream
 from ._kernels import rotation as _k
+from ._pool import empty
 from ._validate import (
     F32,
     as_bool,
@@ -110,7 +111,7 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
     n = o.size // 3
     if n == 0:
         return o
-    target = fo if fo is not None else np.empty((n, 3), dt)
+    target = fo if fo is not None else empty((n, 3), dt)
     one = qa.ndim == 1 and n >= _ONE_MIN
     q2 = qa if one else flat(qa, bshape, dt)
     _rotate(q2, flat(va, bshape, dt), target, n, one, inverse, qa, va)
@@ -203,8 +204,8 @@ def to_axis_angle(q, degrees: bool = False) -> tuple[np.ndarray, np.ndarray]:
     qa = as_quat(q, "q")
     scale = 1.0 / _deg(degrees)
     bshape = qa.shape[:-1]
-    axis = np.empty(bshape + (3,), qa.dtype)
-    ang = np.empty(bshape, qa.dtype)
+    axis = empty(bshape + (3,), qa.dtype)
+    ang = empty(bshape, qa.dtype)
     n = ang.size
     if n:
         if run(_k.to_axis_angle, n, qa.reshape(-1, 4), axis.reshape(-1, 3), ang.reshape(-1), scale):
@@ -257,7 +258,7 @@ def to_matrix(q, out=None) -> np.ndarray:
     o, fo = prepare_out(out, qa.shape[:-1], (3, 3), qa.dtype, (qa,))
     n = qa.size // 4
     if n:
-        target = fo if fo is not None else np.empty((n, 3, 3), qa.dtype)
+        target = fo if fo is not None else empty((n, 3, 3), qa.dtype)
         if rows(_k.to_matrix, n, (qa.reshape(-1, 4),), target, stream(target, (qa,))):
             raise_bad_quat(qa, "q")
         finish_out(o, fo, target)
@@ -281,7 +282,7 @@ def from_matrix(matrix, assume_valid: bool = False) -> np.ndarray:
     m = as_matrix(matrix, "matrix")
     bshape = m.shape[:-2]
     dt = m.dtype
-    o = np.empty(bshape + (4,), dt)
+    o = empty(bshape + (4,), dt)
     n = o.size // 4
     if n == 0:
         return o
@@ -305,7 +306,7 @@ def from_matrix(matrix, assume_valid: bool = False) -> np.ndarray:
         fix = np.flatnonzero(flags == 3)
         u, _, vt = np.linalg.svd(m2[fix].astype(np.float64))
         proj = (u @ vt).astype(dt)
-        sub = np.empty((len(fix), 4), dt)
+        sub = empty((len(fix), 4), dt)
         run(_k.from_matrix, len(fix), proj, sub, np.empty(0, np.uint8), False, atol)
         o2[fix] = sub
     return o
@@ -440,7 +441,7 @@ def from_mrp(mrp) -> np.ndarray:
     array([0., 0., 1., 0.])
     """
     p = as_last(mrp, 3, "mrp")
-    out = np.empty(p.shape[:-1] + (4,), p.dtype)
+    out = empty(p.shape[:-1] + (4,), p.dtype)
     n = out.size // 4
     if n and run(_k.from_mrp, n, p.reshape(-1, 3), out.reshape(-1, 4)):
         raise_nonfinite(p, "mrp")
@@ -456,7 +457,7 @@ def to_mrp(q) -> np.ndarray:
     array([0.        , 0.        , 0.41421356])
     """
     qa = as_quat(q, "q")
-    out = np.empty(qa.shape[:-1] + (3,), qa.dtype)
+    out = empty(qa.shape[:-1] + (3,), qa.dtype)
     n = out.size // 3
     if n and run(_k.to_mrp, n, qa.reshape(-1, 4), out.reshape(-1, 3)):
         raise_bad_quat(qa, "q")

@@ -115,7 +115,7 @@ def test_every_family_has_a_kernel_module_of_the_same_name():
 
 def test_top_level_private_modules_are_the_shared_ones():
     private = sorted(p.stem for p in PKG.glob("_*.py") if p.stem not in ("__init__", "__main__"))
-    assert private == ["_cli_tools", "_dispatch", "_files", "_validate"], private
+    assert private == ["_cli_tools", "_dispatch", "_files", "_pool", "_validate"], private
 
 
 def test_the_lazy_export_table_matches_each_family():

@@ -9,6 +9,7 @@ import numpy as np
 
 from .._dispatch import rows, run
 from .._kernels.interpolate import elementwise as _k
+from .._pool import empty
 from .._validate import (
     F32,
     F64,
@@ -59,7 +60,7 @@ def _lerp(kernel, q0, q1, t, out, need: str) -> np.ndarray:
     n = math.prod(bshape)
     if n == 0:
         return o
-    target = fo if fo is not None else np.empty((n, 4), dt)
+    target = fo if fo is not None else empty((n, 4), dt)
     a2 = spread(a, bshape, dt, 1)
     b2 = spread(b, bshape, dt, 1)
     t2 = spread(tt, bshape, dt, 0)
@@ -87,7 +88,7 @@ def _lerp_fast(kernel, q0, q1, t, need: str):
     if not (q0.flags.c_contiguous and q1.flags.c_contiguous and t.flags.c_contiguous):
         return None
     n = s[0]
-    o = np.empty((n, 4), dt)
+    o = empty((n, 4), dt)
     if n and rows(kernel, n, (q0, q1, t), o, cost=COST_SLERP):
         raise_first_bad(((q0, "q0", 4), (q1, "q1", 4), (t, "t", 0)), need)
     return o
@@ -312,7 +313,7 @@ def squad_controls(keys, times=None, axis: int = 0) -> np.ndarray:
         tc = np.empty((0, kc.shape[1]), F64)
     else:
         tc = curve_times(times, k, ax)
-    out = np.empty(kc.shape, k.dtype)
+    out = empty(kc.shape, k.dtype)
     if out.size and run(
         _k.squad_controls, out.size // 4, kc, tc, out, cost=COST_HEAVY, parts=len(kc)
     ):
@@ -345,7 +346,7 @@ def unflip(q, axis: int = 0) -> np.ndarray:
     qa = as_quat(q, "q")
     ax = key_axis(qa, axis, "q")
     qc = as_curves(qa, ax)
-    out = np.empty(qc.shape, qa.dtype)
+    out = empty(qc.shape, qa.dtype)
     if out.size and run(_k.unflip, out.size // 4, qc, out, parts=len(qc)):
         raise_nonfinite(qa, "q")
     return from_curves(out, qa.shape, ax)

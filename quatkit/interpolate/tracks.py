@@ -8,6 +8,7 @@ import numpy as np
 
 from .._dispatch import run
 from .._kernels.interpolate import tracks as _k
+from .._pool import empty
 from .._validate import (
     F64,
     as_float,
@@ -41,7 +42,7 @@ def _method_codes(method, n: int) -> np.ndarray:
         raise ValueError(
             f"Expected `method` to name one method per track ({n}), got {len(method)}."
         )
-    codes = np.empty(n, np.int64)
+    codes = empty(n, np.int64)
     for i, m in enumerate(method):
         if not isinstance(m, str) or m not in METHODS:
             raise ValueError(f"Expected `method[{i}]` to be one of {names}, got {m!r}.")
@@ -223,8 +224,8 @@ def sample_tracks(
     a = _sample_times(at, nt)
     ns = a.shape[1]
     dt = k.dtype
-    q = np.empty((nt, ns, 4), dt)
-    w = np.empty((nt, ns, 3) if velocity else (0, 0, 3), dt)
+    q = empty((nt, ns, 4), dt)
+    w = empty((nt, ns, 3) if velocity else (0, 0, 3), dt)
     if nt == 0:
         return (q, w) if velocity else q
     _check_times(t, off)
@@ -240,8 +241,8 @@ def sample_tracks(
         if outside and extrapolate == "error":
             _raise_outside(a, t, off)
         return q
-    kq = np.empty((n, 4), dt)
-    ctrl = np.empty((n, 4), dt)
+    kq = empty((n, 4), dt)
+    ctrl = empty((n, 4), dt)
     seg = np.zeros((n, 6), dt)
     logs = np.zeros((n, 3), F64)
     track = np.repeat(np.arange(nt, dtype=np.int64), np.diff(off))

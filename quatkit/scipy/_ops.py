@@ -17,6 +17,7 @@ from .._kernels import euler as _ke
 from .._kernels import rotation as _kp
 from .._kernels import rotation as _kr
 from .._kernels.scipy import rotation as _kc
+from .._pool import empty
 from .._validate import readonly
 
 F64 = np.dtype(np.float64)
@@ -29,7 +30,7 @@ def _rows(a: np.ndarray, k: int) -> np.ndarray:
 
 def unary(kernel, a: np.ndarray, k: int, tail: tuple, *extra):
     """``kernel(a as (n, k), out as (n, *tail), *extra)``; returns ``(out, count)``."""
-    out = np.empty(a.shape[:-1] + tail, F64)
+    out = empty(a.shape[:-1] + tail, F64)
     n = a.size // k
     if n == 0:
         return out, 0
@@ -39,7 +40,7 @@ def unary(kernel, a: np.ndarray, k: int, tail: tuple, *extra):
 def normalize(q: np.ndarray) -> np.ndarray:
     """``q / ‖q‖`` of a float64 ``(..., 4)`` array; scipy's error for a zero (or NaN)
     norm."""
-    out = np.empty(q.shape, F64)
+    out = empty(q.shape, F64)
     n = out.size >> 2
     if n and run(_kc.normalize_rows, n, _rows(q, 4), _rows(out, 4)):
         raise ValueError("Found zero norm quaternions in `quat`.")
@@ -68,7 +69,7 @@ def compose(a: np.ndarray, b: np.ndarray):
     """Normalised ``a ⊗ b`` with broadcasting, or None when the shapes do not
     broadcast."""
     if a.shape == b.shape:  # the common case without the broadcasting machinery
-        out = np.empty(a.shape, F64)
+        out = empty(a.shape, F64)
         n = a.size >> 2
         a2, b2 = a.reshape(n, 4), b.reshape(n, 4)
     else:
@@ -76,7 +77,7 @@ def compose(a: np.ndarray, b: np.ndarray):
         if bp is None:
             return None
         a2, b2, bshape, n = bp
-        out = np.empty(bshape + (4,), F64)
+        out = empty(bshape + (4,), F64)
     if n:
         o2 = out.reshape(n, 4)
         rows(_kc.compose, n, (a2, b2), o2, stream(o2, (a2, b2)))
@@ -87,7 +88,7 @@ def apply(q: np.ndarray, v: np.ndarray, inverse: bool):
     """Rotate ``v (..., 3)`` by unit ``q (..., 4)`` with broadcasting, or None when the
     shapes do not broadcast."""
     if q.ndim == 1:  # one rotation: through its matrix for many vectors
-        out = np.empty(v.shape, F64)
+        out = empty(v.shape, F64)
         n = out.size // 3
         if n < 16:
             if n:
@@ -106,7 +107,7 @@ def apply(q: np.ndarray, v: np.ndarray, inverse: bool):
     if bp is None:
         return None
     q2, v2, bshape, n = bp
-    out = np.empty(bshape + (3,), F64)
+    out = empty(bshape + (3,), F64)
     if n == 0:
         return out
     o2 = _rows(out, 3)
@@ -117,7 +118,7 @@ def apply(q: np.ndarray, v: np.ndarray, inverse: bool):
 
 def to_matrix(q: np.ndarray) -> np.ndarray:
     """Matrices of unit quaternions with scipy's formula."""
-    out = np.empty(q.shape[:-1] + (3, 3), F64)
+    out = empty(q.shape[:-1] + (3, 3), F64)
     n = out.size // 9
     if n:
         qf = q.reshape(-1) if q.flags.c_contiguous else np.ascontiguousarray(q).reshape(-1)
@@ -130,7 +131,7 @@ def from_matrix(m: np.ndarray, assume_valid: bool) -> np.ndarray:
     """Quaternions of ``(..., 3, 3)`` matrices: scipy's determinant error, and matrices
     that are not orthogonal (to 1e-12) replaced by the nearest rotation (SVD)."""
     bshape = m.shape[:-2]
-    out = np.empty(bshape + (4,), F64)
+    out = empty(bshape + (4,), F64)
     n = out.size >> 2
     if n == 0:
         return out
@@ -150,7 +151,7 @@ def from_matrix(m: np.ndarray, assume_valid: bool) -> np.ndarray:
             )
         fix = np.flatnonzero(flags != 0)
         u, _, vt = np.linalg.svd(m2[fix])  # NaN matrices: numpy's LinAlgError, as scipy
-        sub = np.empty((len(fix), 4), F64)
+        sub = empty((len(fix), 4), F64)
         run(_kr.from_matrix, len(fix), u @ vt, sub, _EMPTY_U8, False, 1e-12)
         o2[fix] = sub
     return out
@@ -190,7 +191,7 @@ def power(q: np.ndarray, p: float) -> np.ndarray:
 
 def from_euler(angles: np.ndarray, axes: np.ndarray, intrinsic: bool, scale: float):
     k = angles.shape[-1]
-    out = np.empty(angles.shape[:-1] + (4,), F64)
+    out = empty(angles.shape[:-1] + (4,), F64)
     n = out.size >> 2
     if n:
         run(_ke.from_euler, n, angles.reshape(-1, k), axes, intrinsic, scale, _rows(out, 4))
@@ -200,8 +201,8 @@ def from_euler(angles: np.ndarray, axes: np.ndarray, intrinsic: bool, scale: flo
 def to_euler(q: np.ndarray, order: tuple, extrinsic: bool, scale: float):
     """Euler angles ``(..., 3)`` and the count of gimbal-locked elements."""
     bshape = q.shape[:-1]
-    out = np.empty(bshape + (3,), F64)
-    g = np.empty(bshape, np.uint8)
+    out = empty(bshape + (3,), F64)
+    g = empty(bshape, np.uint8)
     n = g.size
     if n == 0:
         return out, 0
@@ -216,7 +217,7 @@ def to_euler(q: np.ndarray, order: tuple, extrinsic: bool, scale: float):
 def from_davenport(axes: np.ndarray, angles: np.ndarray, extrinsic: bool, scale: float):
     """``axes`` unit ``(na, k, 3)`` with ``na`` 1 or ``n``, ``angles`` ``(n, k)``."""
     n = angles.shape[0]
-    out = np.empty((n, 4), F64)
+    out = empty((n, 4), F64)
     if n:
         run(_kd.from_davenport, n, axes, angles, extrinsic, scale, out)
     return out
@@ -226,7 +227,7 @@ def to_davenport(q: np.ndarray, axes: np.ndarray, extrinsic: bool, scale: float)
     """``q`` ``(n, 4)``, unit ``axes`` ``(na, 3, 3)``; angles ``(n, 3)`` and the count of
     gimbal-locked elements."""
     n = q.shape[0]
-    out = np.empty((n, 3), F64)
+    out = empty((n, 3), F64)
     if n == 0:
         return out, 0
     return out, run(_kd.to_davenport, n, q, axes, extrinsic, scale, out)
@@ -237,7 +238,7 @@ def outer_mean(q3: np.ndarray, w2, count: int) -> np.ndarray:
     ``w2`` ``(G, M)`` or None."""
     g, m = q3.shape[0], q3.shape[1]
     nc = max(1, -(-m // _km.MEAN_CHUNK))
-    part = np.empty((g, nc, 10), F64)
+    part = empty((g, nc, 10), F64)
     weighted = w2 is not None
     w = w2 if weighted else np.empty((1, 1), F64)
     run(_km.outer_sums, g * m, q3, w, weighted, part)
@@ -259,7 +260,7 @@ def slerp_table(times: np.ndarray):
 def slerp(times, keys, rotvecs, table, t: np.ndarray):
     """scipy's Slerp evaluation at 1-D ``t``; returns ``(quats, count outside)``."""
     n = t.shape[0]
-    out = np.empty((n, 4), F64)
+    out = empty((n, 4), F64)
     if n == 0:
         return out, 0
     return out, run(_kc.slerp_keys, n, times, keys, rotvecs, table[0], table[1], t, out)

@@ -16,6 +16,7 @@ import numpy as np
 
 from .._dispatch import run
 from .._kernels.scipy import spline as _ks
+from .._pool import empty
 from ._rotation import Rotation
 
 __all__ = ["RotationSpline"]
@@ -192,7 +193,7 @@ class RotationSpline:
         else:
             rates, rvd = _solve_rates(dt, rates, rv, self.MAX_ITER, self.TOL)
         dt = dt[:, None]
-        coeff = np.empty((len(times) - 1, 4, 3))
+        coeff = empty((len(times) - 1, 4, 3))
         coeff[:, 0] = (-2 * rv + dt * rates + dt * rvd) / dt**3
         coeff[:, 1] = (3 * rv - 2 * dt * rates - dt * rvd) / dt**2
         coeff[:, 2] = rates
@@ -220,7 +221,7 @@ class RotationSpline:
         single = t.ndim == 0
         t = np.ascontiguousarray(np.atleast_1d(t))
         n = t.shape[0]
-        out = np.empty((n, 4 if order == 0 else 3))
+        out = empty((n, 4 if order == 0 else 3))
         if n and run(_ks.evaluate, n, self.times, self._coeff, self._keys, t, int(order), out):
             if order == 0:  # scipy's normalisation of the NaN products refuses them
                 raise ValueError("Found zero norm quaternions in `quat`.")
