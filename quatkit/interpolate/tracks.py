@@ -233,7 +233,11 @@ def sample_tracks(
     if not velocity and ns and n * DIRECT_SPAN >= nt * ns and not (codes == _k.SQUAD).any():
         # no squad track, no velocity, few samples per key: straight from the keys
         # (no passes over every key first; see _k.sample_direct)
-        badk, bad, outside = run(_k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY)
+        # threaded only with two work items or more (one per track and chunk of samples)
+        parts = nt * -(-ns // _k.DIRECT_CHUNK)
+        badk, bad, outside = run(
+            _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
+        )
         if badk:
             _raise_bad_keys(k, off)
         if bad:
@@ -249,7 +253,10 @@ def sample_tracks(
     # keys and times as read-only views whichever way they came (a list, a 3-D array, a
     # memory map): one kernel specialisation serves them all
     k, t = readonly(k), readonly(t)
-    if run(_k.prepare, n, k, t, off, track, codes, kq, ctrl, seg, logs, cost=COST_HEAVY):
+    parts = -(-n // _k.KEY_CHUNK)  # chunks of keys, each a work item of both passes
+    if run(
+        _k.prepare, n, k, t, off, track, codes, kq, ctrl, seg, logs, cost=COST_HEAVY, parts=parts
+    ):
         _raise_bad_keys(k, off)
     if ns:
         bad, outside = run(
@@ -266,6 +273,7 @@ def sample_tracks(
             w,
             velocity == "world",
             cost=COST_HEAVY,
+            parts=nt * -(-ns // _k.SAMPLE_CHUNK),
         )
         if bad:
             raise_nonfinite(a, "at", core=0)

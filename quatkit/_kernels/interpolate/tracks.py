@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._jit import batch, inline, scalar, serial
+from .._jit import batch, called, inline, scalar, serial
 from .._layout import put4, row4
 from ._deriv import nlerp_d, rates, slerp_d
 from ._slerp import (
@@ -355,6 +355,11 @@ def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
 # sample). Sorted sample times walk the keys (:func:`_locate`).
 
 
+# _locate compiled once for the four searches of _walk (inlined, each copy is compile time
+# for code that runs four times a chunk)
+_locate_once = called(_locate, "_locate_once")
+
+
 @scalar
 def _walk(times, o, nk, xs, ks):
     """``ks[j]`` = index of the last key time ``≤ xs[j]`` in ``times[o:o+nk]`` (-1
@@ -371,10 +376,10 @@ def _walk(times, o, nk, xs, ks):
     j1, e1 = e0, m // 2
     j2, e2 = e1, 3 * m // 4
     j3, e3 = e2, m
-    k0 = _locate(times, o, nk, xs[j0], -1) if j0 < e0 else 0
-    k1 = _locate(times, o, nk, xs[j1], -1) if j1 < e1 else 0
-    k2 = _locate(times, o, nk, xs[j2], -1) if j2 < e2 else 0
-    k3 = _locate(times, o, nk, xs[j3], -1) if j3 < e3 else 0
+    k0 = _locate_once(times, o, nk, xs[j0], -1) if j0 < e0 else 0
+    k1 = _locate_once(times, o, nk, xs[j1], -1) if j1 < e1 else 0
+    k2 = _locate_once(times, o, nk, xs[j2], -1) if j2 < e2 else 0
+    k3 = _locate_once(times, o, nk, xs[j3], -1) if j3 < e3 else 0
     while (j0 < e0) | (j1 < e1) | (j2 < e2) | (j3 < e3):
         if j0 < e0:
             adv = (k0 < last) & (times[o + min(k0 + 1, last)] <= xs[j0])
