@@ -46,7 +46,11 @@ ROWS = ("import", "help", "first", "rotate", "bake", "warmup", "compile")
 DEFAULT_ROWS = ("import", "help", "first", "rotate", "bake", "warmup")
 SUBCOMMANDS = ("info", "warmup", "bench", "rotate", "bake")
 QUICK_FIRST = ("rotate", "to_euler", "squad", "slerp", "interpolate.sample_tracks")
-REAL_BVH = "/work/shared/realdata/bvh/mocapbank_walk.bvh"
+# the real capture of the issue, where the checkout has the shared data folder beside it
+REAL_BVH = os.path.join(
+    os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+    "shared", "realdata", "bvh", "mocapbank_walk.bvh",
+)
 N = 1000
 KEEP_ENV = False  # --keep-env: pass PYTHONDONTWRITEBYTECODE on to the children
 
