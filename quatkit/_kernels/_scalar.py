@@ -49,10 +49,34 @@ def qrotate(q, v):
     """Rotate the 3-vector ``v`` by ``q/‖q‖``: the vector part of ``q ⊗ (v, 0) ⊗ q⁻¹``.
 
     Uses ``v + 2/‖q‖² (w (u×v) + u×(u×v))`` with ``u`` the vector part: 15 multiplies
-    instead of two full products, and exact for non-unit ``q`` (no scaling). Computed in
-    the precision of ``q`` (a float64 ``2.0`` would turn float32 work into float64 and
-    halve the vector width: ``benchmarks/bench_plainloop.py``, float32 rows).
+    instead of two full products, and exact for non-unit ``q`` (no scaling). float32
+    input is computed in float64 (the ``2.0``), so no intermediate over- or underflows
+    for any finite ``q`` and ``v`` whose result is finite; :func:`qrotate_t` is the
+    float32-in-float32 form of the batch rotations, which rescue the rows it cannot do.
     """
+    x, y, z, w = q[0], q[1], q[2], q[3]
+    vx, vy, vz = v[0], v[1], v[2]
+    s = 2.0 / (x * x + y * y + z * z + w * w)
+    c1x = y * vz - z * vy
+    c1y = z * vx - x * vz
+    c1z = x * vy - y * vx
+    c2x = y * c1z - z * c1y
+    c2y = z * c1x - x * c1z
+    c2z = x * c1y - y * c1x
+    return (
+        vx + s * (w * c1x + c2x),
+        vy + s * (w * c1y + c2y),
+        vz + s * (w * c1z + c2z),
+    )
+
+
+@scalar
+def qrotate_t(q, v):
+    """:func:`qrotate` in the precision of ``q`` (float32 stays float32: a float64 ``2.0``
+    halves the vector width of a float32 loop, ``benchmarks/bench_plainloop.py``). Only
+    for quaternions whose squared norm is in range and vectors of at most 2**124 per
+    component in float32 (:func:`big3`): the batch rotations send other rows to a
+    float64 path."""
     x, y, z, w = q[0], q[1], q[2], q[3]
     vx, vy, vz = v[0], v[1], v[2]
     s = type(x)(2.0) / (x * x + y * y + z * z + w * w)
@@ -156,6 +180,17 @@ def qangle(a):
 def finite4(a):
     """True when all four components are finite (``x - x`` is NaN for inf and NaN)."""
     return (a[0] - a[0]) + (a[1] - a[1]) + (a[2] - a[2]) + (a[3] - a[3]) == 0.0
+
+
+@scalar
+def big3(v):
+    """Whether a float32 3-vector has a component beyond 2**124, where float32 cross
+    products in :func:`qrotate_t` could overflow for a finite result (never for
+    float64: its rotations keep :func:`qrotate`'s arithmetic)."""
+    T = type(v[0])
+    if T(1.0) + T(1e-10) == T(1.0):  # float32
+        return max(abs(v[0]), abs(v[1]), abs(v[2])) > T(2.0**124)
+    return False
 
 
 @scalar

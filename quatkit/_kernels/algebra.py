@@ -8,7 +8,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, flat_twin, scalar
+from ._jit import batch, flat_twin, inline, scalar
 from ._layout import batch_step, put4, put_quat, quat_count, quat_row, row4
 from ._layout import row_step as _step
 from ._mathfn import atan2_into, exp_into, log_into, sincos_into
@@ -66,7 +66,7 @@ def _multiply_block(af, bf, of, stream):
 @scalar
 def _count_bad4(af, bf, lo):
     """The rows of the flat quaternions ``af`` (and ``bf``, unless it is None) that are
-    not finite, or, with ``lo > 0``, whose squared norm is not in ``(lo, inf)``. Counted
+    not finite, or, with ``lo > 0``, whose squared norm is not in ``(0, inf)``. Counted
     here, after a block's loop has only ORed a flag: an integer count beside float32
     arithmetic halves the loop's vector width (``python benchmarks/bench_plainloop.py``,
     float32 rows)."""
@@ -204,27 +204,56 @@ def inverse_pairs(af, of, stream):
     return bad
 
 
+@inline
+def _unit4(x, y, z, w, n2):
+    """``(x, y, z, w) / sqrt(n2)`` for a squared norm in range: float64 by one division
+    and four products (within 1 ulp of dividing each component), float32 by four
+    divisions in float32 (within 1 ulp, and exact along one axis; a float32 reciprocal
+    and products were 2.9 ulp off)."""
+    T = type(x)
+    if T(1.0) + T(1e-10) == T(1.0):  # float32
+        r = math.sqrt(n2)
+        return x / r, y / r, z / r, w / r
+    k = 1.0 / math.sqrt(n2)
+    return x * k, y * k, z * k, w * k
+
+
+@inline
+def _far_norm(n2):
+    """Whether a squared norm is outside the range :func:`_unit4` takes."""
+    T = type(n2)
+    return not ((n2 > T(1e-30)) & (n2 < T(1e30)))
+
+
 @scalar
 def _normalize_block(af, of, stream):
     """The common case in one vectorised pass; rows whose squares under- or overflow
-    (counted first: LLVM would if-convert a loop that always ran) again by the 2-D
-    kernel's scaled path."""
+    (flagged in the pass: LLVM would if-convert a loop that always ran) again by the
+    2-D kernel's scaled path. In place, the rows are scanned first: the pass would
+    overwrite the input that path needs."""
+    m = of.shape[0] // 4
+    if af.ctypes.data == of.ctypes.data:
+        far = False
+        for n in range(m):
+            j = 4 * n
+            x, y, z, w = af[j], af[j + 1], af[j + 2], af[j + 3]
+            far = far | _far_norm(x * x + y * y + z * z + w * w)
+        if far:
+            return _normalize_rows(af.reshape(m, 4), of.reshape(m, 4))
     far = False
-    for n in range(of.shape[0] // 4):
+    for n in range(m):
         j = 4 * n
         x, y, z, w = af[j], af[j + 1], af[j + 2], af[j + 3]
-        T = type(x)
         n2 = x * x + y * y + z * z + w * w
-        far = far | (not ((n2 > T(1e-30)) & (n2 < T(1e30))))
-        k = T(1.0) / math.sqrt(n2)
-        put(of, j, x * k, stream)
-        put(of, j + 1, y * k, stream)
-        put(of, j + 2, z * k, stream)
-        put(of, j + 3, w * k, stream)
+        far = far | _far_norm(n2)
+        r = _unit4(x, y, z, w, n2)
+        put(of, j, r[0], stream)
+        put(of, j + 1, r[1], stream)
+        put(of, j + 2, r[2], stream)
+        put(of, j + 3, r[3], stream)
     fence(stream)
     if not far:
         return 0
-    m = of.shape[0] // 4
     return _normalize_rows(af.reshape(m, 4), of.reshape(m, 4))
 
 
@@ -258,9 +287,8 @@ def normalize(a, out):
     bad = 0
     for i in prange(out.shape[0]):
         x, y, z, w = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
-        T = type(x)
         n2 = x * x + y * y + z * z + w * w
-        if not (n2 > T(1e-30) and n2 < T(1e30)):
+        if _far_norm(n2):
             # squares that under- or overflow (a norm of 1e-200 or 1e200): divide by the
             # largest component first; only zero and non-finite input is refused
             s = pow2_scaled((x, y, z, w))
@@ -272,13 +300,11 @@ def normalize(a, out):
             out[i, 2] = s[2] * k64
             out[i, 3] = s[3] * k64
             continue
-        # one division, four products, in the input's precision: within 1 ulp of
-        # dividing each component
-        k = T(1.0) / math.sqrt(n2)
-        out[i, 0] = x * k
-        out[i, 1] = y * k
-        out[i, 2] = z * k
-        out[i, 3] = w * k
+        r = _unit4(x, y, z, w, n2)
+        out[i, 0] = r[0]
+        out[i, 1] = r[1]
+        out[i, 2] = r[2]
+        out[i, 3] = r[3]
     return bad
 
 

@@ -10,7 +10,7 @@ from numba import prange
 from ._jit import batch, flat_twin, inline, scalar
 from ._layout import row_step as _step
 from ._mathfn import atan2, atan2_into, sincos_into
-from ._scalar import finite3, pow2_scaled, qrotate, valid_rotation
+from ._scalar import big3, finite3, pow2_scaled, qrotate, qrotate_t, valid_rotation
 from ._store import BLOCK, fence, put
 
 
@@ -31,7 +31,7 @@ def rotate_paired(q, v, out, sign):
         w = q[i, 3]
         p = (q[i, 0], q[i, 1], q[i, 2], -w if sign < 0.0 else w)  # in q's precision
         u = (v[j, 0], v[j, 1], v[j, 2])
-        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]):
+        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) or big3(u):
             b, r = _rotate_rescaled(p, u)
             bad += b
             out[n, 0] = r[0]
@@ -39,7 +39,7 @@ def rotate_paired(q, v, out, sign):
             out[n, 2] = r[2]
         else:
             bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
-            r2 = qrotate(p, u)
+            r2 = qrotate_t(p, u)
             out[n, 0] = r2[0]
             out[n, 1] = r2[1]
             out[n, 2] = r2[2]
@@ -49,14 +49,18 @@ def rotate_paired(q, v, out, sign):
 @scalar
 def _rotate_rescaled(p, u):
     """``(bad count, rotate(p, u))`` for a quaternion whose squared norm under- or
-    overflows in its precision: scaled exactly by a power of two first (largest component
-    in [0.5, 1), back in ``p``'s precision, so the same arithmetic as for a unit ``p``
-    follows), so a norm of 1e-30 or 1e30 rotates like a unit one; zero and non-finite
-    ``p`` are bad."""
+    overflows in its precision, or a float32 vector beyond 2**124 (:func:`big3`): the
+    quaternion scaled exactly by a power of two first (largest component in [0.5, 1),
+    back in ``p``'s precision), so a norm of 1e-30 or 1e30 rotates like a unit one, by
+    the same arithmetic; such a vector by :func:`qrotate` (float32 in float64, where it
+    does not overflow). Zero and non-finite ``p`` are bad."""
     T = type(p[0])
     s = pow2_scaled(p)
     ps = (T(s[0]), T(s[1]), T(s[2]), T(s[3]))
-    return (0 if valid_rotation(ps) else 1) + (0 if finite3(u) else 1), qrotate(ps, u)
+    bad = (0 if valid_rotation(ps) else 1) + (0 if finite3(u) else 1)
+    if big3(u):
+        return bad, qrotate(s, u)
+    return bad, qrotate_t(ps, u)
 
 
 @scalar
@@ -70,7 +74,7 @@ def _rotate_pairs_rescued(qf, vf, of, sign, stream):
         w = qf[i + 3]
         p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
         u = (vf[j], vf[j + 1], vf[j + 2])
-        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]):
+        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) or big3(u):
             b, r = _rotate_rescaled(p, u)
             bad += b
             put(of, j, r[0], stream)
@@ -78,7 +82,7 @@ def _rotate_pairs_rescued(qf, vf, of, sign, stream):
             put(of, j + 2, r[2], stream)
         else:
             bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
-            r2 = qrotate(p, u)
+            r2 = qrotate_t(p, u)
             put(of, j, r2[0], stream)
             put(of, j + 1, r2[1], stream)
             put(of, j + 2, r2[2], stream)
@@ -102,7 +106,7 @@ def _rotate_pairs_block(qf, vf, of, sign, stream):
             j = 3 * n
             x, y, z, w = qf[i], qf[i + 1], qf[i + 2], qf[i + 3]
             u = (vf[j], vf[j + 1], vf[j + 2])
-            odd = odd | _far(x * x + y * y + z * z + w * w) | (not finite3(u))
+            odd = odd | _far(x * x + y * y + z * z + w * w) | (not finite3(u)) | big3(u)
         if odd:
             return _rotate_pairs_rescued(qf, vf, of, sign, stream)
     odd = False
@@ -112,8 +116,9 @@ def _rotate_pairs_block(qf, vf, of, sign, stream):
         w = qf[i + 3]
         p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
         u = (vf[j], vf[j + 1], vf[j + 2])
-        odd = odd | _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) | (not finite3(u))
-        r = qrotate(p, u)
+        n2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]
+        odd = odd | _far(n2) | (not finite3(u)) | big3(u)
+        r = qrotate_t(p, u)
         put(of, j, r[0], stream)
         put(of, j + 1, r[1], stream)
         put(of, j + 2, r[2], stream)

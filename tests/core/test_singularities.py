@@ -335,3 +335,53 @@ def test_float32_squares_out_of_range_are_named_with_their_row(name, scale, word
     pattern = rf"`q` contains 1 quaternion\(s\) whose {words} \(first at index 37\)"
     with pytest.raises(ValueError, match=pattern):
         getattr(qk, name)(q)
+
+
+@pytest.mark.parametrize("layout", ["flat", "strided", "one"])
+def test_float32_rotation_of_vectors_near_the_float32_limit(layout):
+    # float32 rows rotate in float32 for speed; components beyond 2**124 would overflow
+    # there although the rotated vector is finite, so those rows take the float64 path
+    rng = np.random.default_rng(11)
+    n = 300
+    q = qk.random(n, rng=rng).astype(np.float32)
+    v = (rng.normal(size=(n, 3)) * 1e38).astype(np.float32)
+    v[::3] = rng.normal(size=(len(v[::3]), 3)).astype(np.float32)  # ordinary rows beside
+    if layout == "one":
+        q = q[0]
+    elif layout == "strided":
+        q = np.repeat(q, 2, axis=0)[::2]
+    got = qk.rotate(q, v)
+    ref = qk.rotate(np.asarray(q, np.float64), v.astype(np.float64))
+    fits = np.abs(ref).max(axis=1) < np.finfo(np.float32).max
+    assert fits.sum() > n // 2
+    assert np.isfinite(got[fits]).all()
+    np.testing.assert_allclose(got[fits], ref[fits], rtol=1e-6, atol=1e-6 * np.abs(ref[fits]).max())
+
+
+def test_float32_normalize_accuracy_and_exact_along_one_axis():
+    # the squared norm carries three float32 roundings (1.5 ulp of relative error after
+    # the square root), the root and the division one half-ulp each: 2.5 ulp at most
+    rng = np.random.default_rng(12)
+    q = rng.normal(size=(4096, 4)).astype(np.float32) * np.float32(10.0) ** rng.uniform(
+        -3, 3, (4096, 1)
+    ).astype(np.float32)
+    ref = (q.astype(np.float64) / np.linalg.norm(q.astype(np.float64), axis=1, keepdims=True))
+    for got in (qk.normalize(q), qk.normalize(np.asfortranarray(q))):  # flat and 2-D
+        ulp = np.spacing(np.abs(ref).astype(np.float32)).astype(np.float64)
+        assert (np.abs(got - ref) <= 2.5 * ulp + 1e-45).all()
+    axis = np.zeros((4096, 4), np.float32)
+    axis[:, 3] = rng.uniform(1e-3, 1e3, 4096).astype(np.float32)
+    np.testing.assert_array_equal(qk.normalize(axis)[:, 3], 1.0)
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["f64", "f32"])
+def test_normalize_in_place_of_tiny_and_huge_norms(dtype):
+    scale = 1e-200 if dtype == np.float64 else 1e-20
+    a = np.tile(np.array([1.0, 2.0, 0.0, 2.0]), (300, 1))
+    a[::2] *= scale
+    a[1::4] /= scale
+    a = a.astype(dtype)
+    expect = np.tile(np.array([1.0, 2.0, 0.0, 2.0]) / 3.0, (300, 1))
+    out = qk.normalize(a, out=a)
+    assert out is a
+    np.testing.assert_allclose(a, expect, rtol=tol(dtype), atol=tol(dtype))

@@ -39,6 +39,7 @@ SAMPLE_CHUNK = 256
 # and its scratch rows (2 x 64 KiB) stay in L2 (runs of 256: 6.8 ms for the walk of 10**6
 # samples, of 1024: 5.0, of 2048: 4.5, one thread, Intel Xeon)
 DIRECT_CHUNK = 2048
+KEY_CHECK_CHUNK = KEY_CHUNK * 16  # keys of one work item of sample_direct's key check
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 
 
@@ -489,11 +490,11 @@ def sample_direct(keys, times, offsets, codes, at, out):
     :func:`prepare`, no velocity). Returns (keys that are not rotations, non-finite
     sample times, samples outside their track's key range)."""
     n = keys.shape[0]
-    nc = (n + KEY_CHUNK * 16 - 1) // (KEY_CHUNK * 16)
+    nc = (n + KEY_CHECK_CHUNK - 1) // KEY_CHECK_CHUNK
     badk = 0
     for c in prange(nc):
-        lo = c * KEY_CHUNK * 16
-        badk += _bad_keys(keys, lo, min(n, lo + KEY_CHUNK * 16))
+        lo = c * KEY_CHECK_CHUNK
+        badk += _bad_keys(keys, lo, min(n, lo + KEY_CHECK_CHUNK))
     nt = offsets.shape[0] - 1
     ns = at.shape[1]
     per = (ns + DIRECT_CHUNK - 1) // DIRECT_CHUNK
