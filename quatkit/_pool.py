@@ -25,6 +25,7 @@ import mmap
 import os
 import sys
 import threading
+import warnings
 
 import numpy as np
 
@@ -32,13 +33,38 @@ __all__ = ["empty", "release", "MIN_BYTES"]
 
 MIN_BYTES = 4 << 20  # NumPy's own threshold for huge-page advice
 _GRAIN = 2 << 20  # buffer sizes are whole huge pages
-_LIMIT = int(float(os.environ.get("QUATKIT_POOL_MB", "256")) * (1 << 20))
+
+
+def _limit() -> int:
+    text = os.environ.get("QUATKIT_POOL_MB", "256")
+    try:
+        mb = float(text)
+    except ValueError:
+        warnings.warn(
+            f"QUATKIT_POOL_MB={text!r} is not a number of megabytes; using 256",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        mb = 256.0
+    return int(max(mb, 0.0) * (1 << 20))
+
+
+_LIMIT = _limit()
 _PRIVATE = getattr(mmap, "MAP_PRIVATE", None)
 _ANON = getattr(mmap, "MAP_ANONYMOUS", None)
 _ON = _LIMIT >= MIN_BYTES and _PRIVATE is not None and _ANON is not None
 
 _bufs: list = []  # every buffer handed out and not dropped, least recently used first
 _lock = threading.Lock()
+
+
+def _after_fork() -> None:  # a lock held by another thread at fork() stays held in the child
+    global _lock
+    _lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork)
 
 
 def _idle(i: int) -> bool:
@@ -66,8 +92,8 @@ def empty(shape, dtype=np.float64) -> np.ndarray:
 
 def _take(size: int):
     """An idle buffer of ``size`` to ``1.5 size`` bytes (the smallest, the most recently
-    used of equal ones: its pages are the likeliest still in the cache), or a new one,
-    after dropping the oldest idle buffers beyond the limit."""
+    used of equal ones: its pages are the likeliest still in the cache), or a new one;
+    either way the oldest idle buffers go until the idle ones left fit the limit."""
     best = -1
     idle = 0
     for i in range(len(_bufs) - 1, -1, -1):
@@ -78,20 +104,20 @@ def _take(size: int):
                 best = i
     if best >= 0:
         buf = _bufs.pop(best)
-        _bufs.append(buf)
-        return buf
+        idle -= len(buf)
+    else:
+        buf = mmap.mmap(-1, size, flags=_PRIVATE | _ANON)
+        try:
+            buf.madvise(mmap.MADV_HUGEPAGE)
+        except (AttributeError, OSError, ValueError):  # no THP on this system: plain pages
+            pass
     i = 0
-    while i < len(_bufs) and idle + size > _LIMIT:
+    while i < len(_bufs) and idle > _LIMIT - size:  # the new one will be idle one day
         if _idle(i):
             idle -= len(_bufs[i])
             _bufs.pop(i).close()
         else:
             i += 1
-    buf = mmap.mmap(-1, size, flags=_PRIVATE | _ANON)
-    try:
-        buf.madvise(mmap.MADV_HUGEPAGE)
-    except (AttributeError, OSError, ValueError):  # no THP on this system: plain pages
-        pass
     _bufs.append(buf)
     return buf
 

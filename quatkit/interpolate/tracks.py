@@ -233,8 +233,9 @@ def sample_tracks(
     if not velocity and ns and n * DIRECT_SPAN >= nt * ns and not (codes == _k.SQUAD).any():
         # no squad track, no velocity, few samples per key: straight from the keys
         # (no passes over every key first; see _k.sample_direct)
-        # threaded only with two work items or more (one per track and chunk of samples)
-        parts = nt * -(-ns // _k.DIRECT_CHUNK)
+        # threaded only with two work items or more: chunks of samples (one track's) or
+        # of keys (the pass that checks every key)
+        parts = max(nt * -(-ns // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
         badk, bad, outside = run(
             _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
         )

@@ -92,3 +92,16 @@ def test_pool_off():
     env = dict(os.environ, QUATKIT_POOL_MB="0")
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def test_reuse_also_trims_idle_buffers_to_the_limit(monkeypatch):
+    _pool.release()
+    q = _batch(4)
+    size = -(-q.nbytes // _pool._GRAIN) * _pool._GRAIN
+    monkeypatch.setattr(_pool, "_LIMIT", 3 * size)
+    held = [qk.conjugate(q) for _ in range(8)]  # all busy: the limit counts idle ones
+    del held
+    assert _pool.held()[1] >= 8 * size
+    again = qk.conjugate(q)  # a reuse trims the idle rest to the limit
+    assert _pool.held()[1] <= 3 * size - size
+    np.testing.assert_array_equal(again, q * [-1, -1, -1, 1])
