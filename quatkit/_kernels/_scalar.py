@@ -74,9 +74,9 @@ def qrotate(q, v):
 def qrotate_t(q, v):
     """:func:`qrotate` in the precision of ``q`` (float32 stays float32: a float64 ``2.0``
     halves the vector width of a float32 loop, ``benchmarks/bench_plainloop.py``). Only
-    for quaternions whose squared norm is in range and vectors of at most 2**124 per
-    component in float32 (:func:`big3`): the batch rotations send other rows to a
-    float64 path."""
+    for quaternions whose squared norm is in range; a float32 result can overflow for
+    components near 3e38 where :func:`qrotate` would not (the batch rotations redo such
+    rows in float64)."""
     x, y, z, w = q[0], q[1], q[2], q[3]
     vx, vy, vz = v[0], v[1], v[2]
     s = type(x)(2.0) / (x * x + y * y + z * z + w * w)
@@ -180,17 +180,6 @@ def qangle(a):
 def finite4(a):
     """True when all four components are finite (``x - x`` is NaN for inf and NaN)."""
     return (a[0] - a[0]) + (a[1] - a[1]) + (a[2] - a[2]) + (a[3] - a[3]) == 0.0
-
-
-@scalar
-def big3(v):
-    """Whether a float32 3-vector has a component beyond 2**124, where float32 cross
-    products in :func:`qrotate_t` could overflow for a finite result (never for
-    float64: its rotations keep :func:`qrotate`'s arithmetic)."""
-    T = type(v[0])
-    if T(1.0) + T(1e-10) == T(1.0):  # float32
-        return max(abs(v[0]), abs(v[1]), abs(v[2])) > T(2.0**124)
-    return False
 
 
 @scalar

@@ -10,7 +10,7 @@ from numba import prange
 from ._jit import batch, flat_twin, inline, scalar
 from ._layout import row_step as _step
 from ._mathfn import atan2, atan2_into, sincos_into
-from ._scalar import big3, finite3, pow2_scaled, qrotate, qrotate_t, valid_rotation
+from ._scalar import finite3, pow2_scaled, qrotate, qrotate_t, valid_rotation
 from ._store import BLOCK, fence, put
 
 
@@ -30,62 +30,49 @@ def rotate_paired(q, v, out, sign):
         i, j = n * sq, n * sv
         w = q[i, 3]
         p = (q[i, 0], q[i, 1], q[i, 2], -w if sign < 0.0 else w)  # in q's precision
-        u = (v[j, 0], v[j, 1], v[j, 2])
-        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) or big3(u):
-            b, r = _rotate_rescaled(p, u)
-            bad += b
-            out[n, 0] = r[0]
-            out[n, 1] = r[1]
-            out[n, 2] = r[2]
-        else:
-            bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
-            r2 = qrotate_t(p, u)
-            out[n, 0] = r2[0]
-            out[n, 1] = r2[1]
-            out[n, 2] = r2[2]
+        b, r = _rotate_row(p, (v[j, 0], v[j, 1], v[j, 2]))
+        bad += b
+        out[n, 0] = r[0]
+        out[n, 1] = r[1]
+        out[n, 2] = r[2]
     return bad
 
 
 @scalar
-def _rotate_rescaled(p, u):
-    """``(bad count, rotate(p, u))`` for a quaternion whose squared norm under- or
-    overflows in its precision, or a float32 vector beyond 2**124 (:func:`big3`): the
-    quaternion scaled exactly by a power of two first (largest component in [0.5, 1),
-    back in ``p``'s precision), so a norm of 1e-30 or 1e30 rotates like a unit one, by
-    the same arithmetic; such a vector by :func:`qrotate` (float32 in float64, where it
-    does not overflow). Zero and non-finite ``p`` are bad."""
+def _rotate_row(p, u):
+    """``(bad count, rotate(p, u))`` for one row, whatever it holds: :func:`qrotate_t`
+    (in ``p``'s precision); a quaternion whose squared norm under- or overflows in that
+    precision scaled exactly by a power of two first (largest component in [0.5, 1),
+    back in ``p``'s precision), so a norm of 1e-30 or 1e30 rotates like a unit one by
+    the same arithmetic; a finite row whose float32 result overflowed (components near
+    3e38) again by :func:`qrotate`, in float64. Zero and non-finite ``p`` are bad."""
     T = type(p[0])
-    s = pow2_scaled(p)
-    ps = (T(s[0]), T(s[1]), T(s[2]), T(s[3]))
-    bad = (0 if valid_rotation(ps) else 1) + (0 if finite3(u) else 1)
-    if big3(u):
-        return bad, qrotate(s, u)
-    return bad, qrotate_t(ps, u)
+    if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]):
+        s = pow2_scaled(p)
+        p = (T(s[0]), T(s[1]), T(s[2]), T(s[3]))
+    bad = (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
+    r = qrotate_t(p, u)
+    if bad == 0 and not finite3(r):
+        r64 = qrotate(pow2_scaled(p), u)
+        return bad, (T(r64[0]), T(r64[1]), T(r64[2]))
+    return bad, r
 
 
 @scalar
 def _rotate_pairs_rescued(qf, vf, of, sign, stream):
-    """:func:`_rotate_pairs_block` for a block holding a quaternion whose squared norm
-    under- or overflows (or is not finite): row by row, each such row rescaled."""
+    """:func:`_rotate_pairs_block` for a block holding a row it cannot do (see
+    :func:`_rotate_row`): row by row."""
     bad = 0
     for n in range(of.shape[0] // 3):
         i = 4 * n
         j = 3 * n
         w = qf[i + 3]
-        p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
-        u = (vf[j], vf[j + 1], vf[j + 2])
-        if _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]) or big3(u):
-            b, r = _rotate_rescaled(p, u)
-            bad += b
-            put(of, j, r[0], stream)
-            put(of, j + 1, r[1], stream)
-            put(of, j + 2, r[2], stream)
-        else:
-            bad += (0 if valid_rotation(p) else 1) + (0 if finite3(u) else 1)
-            r2 = qrotate_t(p, u)
-            put(of, j, r2[0], stream)
-            put(of, j + 1, r2[1], stream)
-            put(of, j + 2, r2[2], stream)
+        b, r = _rotate_row((qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w),
+                           (vf[j], vf[j + 1], vf[j + 2]))  # fmt: skip
+        bad += b
+        put(of, j, r[0], stream)
+        put(of, j + 1, r[1], stream)
+        put(of, j + 2, r[2], stream)
     fence(stream)
     return bad
 
@@ -93,20 +80,22 @@ def _rotate_pairs_rescued(qf, vf, of, sign, stream):
 @scalar
 def _rotate_pairs_block(qf, vf, of, sign, stream):
     """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises). A
-    block with a quaternion whose squared norm under- or overflows in its precision (or
-    is not finite), or with a non-finite vector, is done again row by row
-    (:func:`_rotate_pairs_rescued`, which counts); when the result overwrites the
-    vectors (in place) that is found by a scan first. The fast loop only ORs a flag: an
-    integer count beside float32 arithmetic halves the vector width (float32 ran 2.7
-    against 1.1 ns a row in cache with a count, Intel Xeon)."""
+    block with a row the fast loop cannot do — a quaternion whose squared norm under- or
+    overflows in its precision, or any non-finite result (bad input, or a float32
+    overflow) — is done again row by row (:func:`_rotate_pairs_rescued`, which counts);
+    in place that is found first, by the same loop without its stores. The loop only ORs
+    a flag: an integer count beside float32 arithmetic halves the vector width (float32
+    ran 2.7 against 1.1 ns a row in cache with a count, Intel Xeon)."""
     if vf.ctypes.data == of.ctypes.data:  # in place: the vectors will be gone
         odd = False
         for n in range(of.shape[0] // 3):
             i = 4 * n
             j = 3 * n
-            x, y, z, w = qf[i], qf[i + 1], qf[i + 2], qf[i + 3]
-            u = (vf[j], vf[j + 1], vf[j + 2])
-            odd = odd | _far(x * x + y * y + z * z + w * w) | (not finite3(u)) | big3(u)
+            w = qf[i + 3]
+            p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
+            r = qrotate_t(p, (vf[j], vf[j + 1], vf[j + 2]))
+            odd = odd | _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3])
+            odd = odd | (not finite3(r))
         if odd:
             return _rotate_pairs_rescued(qf, vf, of, sign, stream)
     odd = False
@@ -115,10 +104,9 @@ def _rotate_pairs_block(qf, vf, of, sign, stream):
         j = 3 * n
         w = qf[i + 3]
         p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
-        u = (vf[j], vf[j + 1], vf[j + 2])
-        n2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3]
-        odd = odd | _far(n2) | (not finite3(u)) | big3(u)
-        r = qrotate_t(p, u)
+        r = qrotate_t(p, (vf[j], vf[j + 1], vf[j + 2]))
+        odd = odd | _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3])
+        odd = odd | (not finite3(r))
         put(of, j, r[0], stream)
         put(of, j + 1, r[1], stream)
         put(of, j + 2, r[2], stream)
