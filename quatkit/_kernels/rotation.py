@@ -82,22 +82,15 @@ def _rotate_pairs_block(qf, vf, of, sign, stream):
     """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises). A
     block with a row the fast loop cannot do — a quaternion whose squared norm under- or
     overflows in its precision, or any non-finite result (bad input, or a float32
-    overflow) — is done again row by row (:func:`_rotate_pairs_rescued`, which counts);
-    in place that is found first, by the same loop without its stores. The loop only ORs
+    overflow) — is done again row by row (:func:`_rotate_pairs_rescued`, which counts).
+    In place (the vectors overwritten by their rotations) every block goes row by row,
+    which reads each row before writing it: a scan for such rows first was a second copy
+    of the loop, 0.15 s more to compile on every first call (10**6 rows in place, Intel
+    Xeon: float64 5.1 -> 7.9 ms, float32 7.2 -> 6.0 ms). The loop only ORs
     a flag: an integer count beside float32 arithmetic halves the vector width (float32
     ran 2.7 against 1.1 ns a row in cache with a count, Intel Xeon)."""
-    if vf.ctypes.data == of.ctypes.data:  # in place: the vectors will be gone
-        odd = False
-        for n in range(of.shape[0] // 3):
-            i = 4 * n
-            j = 3 * n
-            w = qf[i + 3]
-            p = (qf[i], qf[i + 1], qf[i + 2], -w if sign < 0.0 else w)
-            r = qrotate_t(p, (vf[j], vf[j + 1], vf[j + 2]))
-            odd = odd | _far(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3])
-            odd = odd | (not finite3(r))
-        if odd:
-            return _rotate_pairs_rescued(qf, vf, of, sign, stream)
+    if vf.ctypes.data == of.ctypes.data:  # in place: row by row
+        return _rotate_pairs_rescued(qf, vf, of, sign, stream)
     odd = False
     for n in range(of.shape[0] // 3):
         i = 4 * n
