@@ -248,8 +248,8 @@ def sample_tracks(
         return q
     kq = empty((n, 4), dt)
     ctrl = empty((n, 4), dt)
-    seg = np.zeros((n, 6), dt)
-    logs = np.zeros((n, 3), F64)
+    seg = empty((n, 6), dt)  # every row a segment reads is written by prepare
+    logs = empty((n, 3), F64)  # (and every log a control point reads)
     track = np.repeat(np.arange(nt, dtype=np.int64), np.diff(off))
     # keys and times as read-only views whichever way they came (a list, a 3-D array, a
     # memory map): one kernel specialisation serves them all
