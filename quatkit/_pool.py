@@ -50,6 +50,9 @@ def _limit() -> int:
 
 
 _LIMIT = _limit()
+# for tests: every float result from here starts as NaN, so a kernel that reads an element
+# it has not written shows it (``tests/core/test_pool.py``)
+_POISON = os.environ.get("QUATKIT_POOL_POISON") == "1"
 _PRIVATE = getattr(mmap, "MAP_PRIVATE", None)
 _ANON = getattr(mmap, "MAP_ANONYMOUS", None)
 _ON = _LIMIT >= MIN_BYTES and _PRIVATE is not None and _ANON is not None
@@ -83,11 +86,13 @@ def empty(shape, dtype=np.float64) -> np.ndarray:
     one-element calls pay ~50 ns for it; a large one is only reserved, never touched.)"""
     a = np.empty(shape, dtype)
     nbytes = a.nbytes
-    if nbytes < MIN_BYTES or not _ON or nbytes > _LIMIT:
-        return a
-    with _lock:
-        buf = _take(-(-nbytes // _GRAIN) * _GRAIN)
-    return np.frombuffer(buf, a.dtype, a.size).reshape(a.shape)
+    if nbytes >= MIN_BYTES and _ON and nbytes <= _LIMIT:
+        with _lock:
+            buf = _take(-(-nbytes // _GRAIN) * _GRAIN)
+        a = np.frombuffer(buf, a.dtype, a.size).reshape(a.shape)
+    if _POISON and a.dtype.kind == "f":
+        a.fill(np.nan)
+    return a
 
 
 def _take(size: int):

@@ -105,3 +105,31 @@ def test_reuse_also_trims_idle_buffers_to_the_limit(monkeypatch):
     again = qk.conjugate(q)  # a reuse trims the idle rest to the limit
     assert _pool.held()[1] <= 3 * size - size
     np.testing.assert_array_equal(again, q * [-1, -1, -1, 1])
+
+
+def test_no_kernel_reads_a_result_element_before_writing_it(tmp_path):
+    # with QUATKIT_POOL_POISON=1 every float result buffer starts as NaN: the two-pass
+    # keyframe sampler (squad, velocities), which leaves unused rows of its scratch arrays
+    # unwritten, and the conversions give the same answers as with ordinary buffers
+    code = """
+import numpy as np, quatkit as qk
+rng = np.random.default_rng(0)
+keys = qk.unflip(qk.random((3, 400), rng=rng), axis=1)
+times = np.cumsum(rng.uniform(0.1, 1.0, (3, 400)), axis=1)
+at = np.sort(rng.uniform(-1, times.max() + 1, 5000))
+out = [qk.sample_tracks(keys, times, at, method=m) for m in ("squad", "slerp", "nlerp")]
+out += list(qk.sample_tracks(keys, times, at, method="squad", velocity="world"))
+q = qk.random(200000, rng=1)
+out += [qk.to_matrix(q), qk.to_euler(q, "xyz", warn=False), qk.log(q), qk.to_rotvec(q)]
+np.save("{path}", np.concatenate([np.asarray(o, np.float64).ravel() for o in out]))
+"""
+    results = []
+    for poison, tag in (("1", "poisoned"), ("0", "plain")):
+        path = str(tmp_path / f"{tag}.npy")
+        env = dict(os.environ, QUATKIT_POOL_POISON=poison)
+        r = subprocess.run([sys.executable, "-c", code.format(path=path)], env=env,
+                           capture_output=True, text=True)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        results.append(np.load(path))
+    assert not np.isnan(results[0]).any()
+    np.testing.assert_array_equal(results[0], results[1])
