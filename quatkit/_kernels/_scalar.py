@@ -49,10 +49,11 @@ def qrotate(q, v):
     """Rotate the 3-vector ``v`` by ``q/‖q‖``: the vector part of ``q ⊗ (v, 0) ⊗ q⁻¹``.
 
     Uses ``v + 2/‖q‖² (w (u×v) + u×(u×v))`` with ``u`` the vector part: 15 multiplies
-    instead of two full products, and exact for non-unit ``q`` (no scaling). float32
-    input is computed in float64 (the ``2.0``), so no intermediate over- or underflows
-    for any finite ``q`` and ``v`` whose result is finite; :func:`qrotate_t` is the
-    float32-in-float32 form of the batch rotations, which rescue the rows it cannot do.
+    instead of two full products, and exact for non-unit ``q`` (no scaling). For float32
+    input everything after the squared norm is computed in float64 (the ``2.0``), so a
+    finite ``v`` with a finite result does not overflow; a squared norm that under- or
+    overflows is the caller's to rescale (the batch rotations do). :func:`qrotate_t` is
+    the float32-in-float32 form of the batch rotations, which redo the rows it cannot.
     """
     x, y, z, w = q[0], q[1], q[2], q[3]
     vx, vy, vz = v[0], v[1], v[2]

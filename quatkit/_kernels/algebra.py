@@ -208,8 +208,8 @@ def inverse_pairs(af, of, stream):
 def _unit4(x, y, z, w, n2):
     """``(x, y, z, w) / sqrt(n2)`` for a squared norm in range: float64 by one division
     and four products (within 1 ulp of dividing each component), float32 by four
-    divisions in float32 (within 1 ulp, and exact along one axis; a float32 reciprocal
-    and products were 2.9 ulp off)."""
+    divisions in float32 (exact along one axis; with the squared norm's own roundings
+    2.2 ulp at most measured, where a float32 reciprocal and products were 2.9)."""
     T = type(x)
     if T(1.0) + T(1e-10) == T(1.0):  # float32
         r = math.sqrt(n2)
