@@ -91,38 +91,105 @@ def run_info(args) -> int:
     return 0
 
 
-def warmup(verbose: bool = False) -> tuple[int, int, float]:
+def default_jobs() -> int:
+    """The CPUs this process may run on (the processes ``quatkit warmup`` starts)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def warmup(verbose: bool = False, jobs: int = 1, times=None) -> tuple[int, int, float]:
     """Compile (and cache) every kernel for float32 and float64; returns
-    ``(specialisations compiled, specialisations loaded from the cache, seconds)`` of this
-    process (with a warm cache: none compiled)."""
-    from ._kernels import _jit, _store
+    ``(specialisations compiled, specialisations loaded from the cache, seconds)`` (with a
+    warm cache: none compiled).
+
+    ``jobs > 1`` compiles in that many worker processes first (numba compiles one kernel
+    at a time per process, holding the GIL), each taking one module and dtype at a time,
+    then loads everything into this process, which compiles whatever a worker's cache
+    entry missed (two processes saving specialisations of one kernel at the same moment
+    can lose one index entry). Then ``compiled`` counts the workers' compiles and this
+    process's, ``loaded`` what this process loaded. ``times``: a :class:`_CompileTimes`
+    that also receives the workers' compile times."""
+    from ._kernels import _jit
 
     t0 = time.perf_counter()
+    by_workers = 0
+    if jobs > 1 and _jit.CACHE:
+        by_workers = _warm_in_workers(jobs, verbose, times)
     compiled0, loaded0 = _jit.cache_counts()
-    limit, near = _store.STREAM_BYTES, _store._ALIAS_NEAR
-    try:
-        # a second round with every output "large" and the 4K-aliasing exception off (it
-        # depends on where the allocator put the arrays): the kernels that can write with
-        # non-temporal stores compile that specialisation too, in every process
-        for stream_bytes, alias_near in ((limit, near), (0, 0)):
-            _store.STREAM_BYTES, _store._ALIAS_NEAR = stream_bytes, alias_near
-            _warmup_modules(_jit.PARALLEL_THRESHOLD, verbose and stream_bytes == limit)
-    finally:
-        _store.STREAM_BYTES, _store._ALIAS_NEAR = limit, near
+    for modname in WARMUP_MODULES:
+        for dtype in ("float32", "float64"):
+            _warm_unit_here(modname, dtype, verbose and jobs <= 1)
     compiled, loaded = _jit.cache_counts()
-    return compiled - compiled0, loaded - loaded0, time.perf_counter() - t0
+    return by_workers + compiled - compiled0, loaded - loaded0, time.perf_counter() - t0
 
 
-def _warmup_modules(threshold: int, verbose: bool) -> None:
+def _warm_unit_here(modname: str, dtype: str, verbose: bool) -> None:
+    """One module's kernels for one dtype: serial and threaded sizes, and a second round
+    with every output "large" and the 4K-aliasing exception off (it depends on where the
+    allocator put the arrays), so that the kernels that can write with non-temporal
+    stores compile that specialisation too, in every process."""
     import numpy as np
 
-    for modname in WARMUP_MODULES:
-        fn = importlib.import_module(modname)._warmup
-        for dtype in (np.float32, np.float64):
-            for n in (2, threshold):
-                if verbose:
-                    print(f"compiling {modname} {np.dtype(dtype).name} n={n}", flush=True)
+    from ._kernels import _jit, _store
+
+    fn = importlib.import_module(modname)._warmup
+    limit, near = _store.STREAM_BYTES, _store._ALIAS_NEAR
+    try:
+        for stream_bytes, alias_near in ((limit, near), (0, 0)):
+            _store.STREAM_BYTES, _store._ALIAS_NEAR = stream_bytes, alias_near
+            for n in (2, _jit.PARALLEL_THRESHOLD):
+                if verbose and stream_bytes == limit:
+                    print(f"compiling {modname} {dtype} n={n}", flush=True)
                 fn(np.dtype(dtype), n)
+    finally:
+        _store.STREAM_BYTES, _store._ALIAS_NEAR = limit, near
+
+
+def _warm_unit(modname: str, dtype: str, verbose: bool) -> tuple[int, dict]:
+    """A worker's task: :func:`_warm_unit_here`; returns (compiled, compile times)."""
+    from ._kernels import _jit
+
+    times = _CompileTimes()
+    c0, _ = _jit.cache_counts()
+    with times:
+        _warm_unit_here(modname, dtype, verbose)
+    return _jit.cache_counts()[0] - c0, times.per
+
+
+# Heaviest first, so that no worker starts a long module last; the modules whose
+# functions call the core kernels (point clouds, scipy) come after those.
+_WORKER_ORDER = (
+    "quatkit.interpolate",
+    "quatkit.euler",
+    "quatkit.algebra",
+    "quatkit.rotation",
+    "quatkit.rigid",
+    "quatkit.scipy._spline",
+    "quatkit.scipy._rotation",
+    "quatkit.pointcloud",
+)
+
+
+def _warm_in_workers(jobs: int, verbose: bool, times) -> int:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    modules = [m for m in _WORKER_ORDER if m in WARMUP_MODULES]
+    modules += [m for m in WARMUP_MODULES if m not in modules]
+    units = [(m, d) for m in modules for d in ("float64", "float32")]
+    compiled = 0
+    ctx = multiprocessing.get_context("spawn")  # no numba threads or locks inherited
+    with ProcessPoolExecutor(max_workers=min(jobs, len(units)), mp_context=ctx) as pool:
+        futures = [pool.submit(_warm_unit, m, d, verbose) for m, d in units]
+        for fut in futures:
+            n, per = fut.result()
+            compiled += n
+            if times is not None:
+                for name, ts in per.items():
+                    times.per.setdefault(name, []).extend(ts)
+    return compiled
 
 
 class _CompileTimes:
@@ -166,16 +233,31 @@ class _CompileTimes:
         return lines
 
 
+def _positive_int(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}")
+    return value
+
+
 def run_warmup(args) -> int:
+    if args.jobs is None:
+        args.jobs = default_jobs()
     times = _CompileTimes()
     with times:
-        compiled, loaded, seconds = warmup(verbose=args.verbose)
+        compiled, loaded, seconds = warmup(verbose=args.verbose, jobs=args.jobs, times=times)
     if args.verbose:
         print("\ncompile times, slowest first (a kernel's time includes the helpers "
               "compiled for it):")
         print("\n".join(times.table()))
+    procs = f", {args.jobs} processes" if args.jobs > 1 else ""
     print(f"compiled {compiled} kernel specialisations, loaded {loaded} from the cache, in "
-          f"{seconds:.1f} s; cache: {cache_location()}")
+          f"{seconds:.1f} s{procs}; cache: {cache_location()}")
     return 0
 
 
@@ -186,4 +268,7 @@ def register(sub) -> None:
     p.add_argument("-v", "--verbose", action="store_true",
                    help="name each module as it compiles, then list the compile times by "
                         "kernel, slowest first")
+    p.add_argument("-j", "--jobs", type=_positive_int, default=None, metavar="N",
+                   help="compile in N worker processes (default: the CPUs this process "
+                        "may use; 1 compiles in this process only)")
     p.set_defaults(run=run_warmup)

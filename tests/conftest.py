@@ -14,6 +14,21 @@ if os.environ.get("CI"):
     settings.load_profile("ci")
 
 
+# Lines a test records as ``record_property("summary", line)`` are printed at the end of
+# the run; user properties travel from pytest-xdist workers to the main process.
+_SUMMARIES: list[str] = []
+
+
+def pytest_runtest_logreport(report):
+    if report.when == "call":
+        _SUMMARIES.extend(v for k, v in report.user_properties if k == "summary")
+
+
+def pytest_terminal_summary(terminalreporter):
+    for line in _SUMMARIES:
+        terminalreporter.write_line(line)
+
+
 @pytest.fixture(params=DTYPES, ids=["f64", "f32"])
 def dtype(request):
     return request.param

@@ -2,6 +2,7 @@
 loudly, and a warm cache that compiles nothing."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -144,6 +145,8 @@ print("RESULT " + json.dumps([compiled, loaded, seen]))
 """
 
 
+# one worker runs both warmup tests in turn: at once, both would compile everything
+@pytest.mark.xdist_group("warmup")
 def test_a_warm_process_compiles_nothing_after_warmup(tmp_path):
     first = subprocess.run([sys.executable, "-m", "quatkit", "warmup"], capture_output=True,
                            text=True, timeout=900)  # fmt: skip
@@ -155,6 +158,41 @@ def test_a_warm_process_compiles_nothing_after_warmup(tmp_path):
     compiled, loaded, seen = json.loads(line[len("RESULT "):])
     assert seen == {"warmup": [], "rotate": [], "bake": []} and compiled == 0, seen
     assert loaded >= 80
+
+
+_WARM_PROBE = """
+import json, sys
+from quatkit import _cli_tools
+_cli_tools.WARMUP_MODULES = ("tests.cli._warm_probe",)
+print(json.dumps(_cli_tools.warmup(jobs=int(sys.argv[1]))[:2]))
+"""
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_warmup_in_worker_processes_leaves_everything_cached(tmp_path, jobs):
+    """``jobs=2``: the workers compile (one specialisation per dtype), and this process
+    then loads every one of them from the cache instead of compiling it again."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
+    run = [sys.executable, "-c", _WARM_PROBE, str(jobs)]
+    first = subprocess.run(run, capture_output=True, text=True, timeout=300, env=env)
+    assert first.returncode == 0, first.stderr
+    compiled, loaded = json.loads(first.stdout.splitlines()[-1])
+    assert compiled == 2
+    assert loaded == (2 if jobs > 1 else 0)
+    again = subprocess.run(run, capture_output=True, text=True, timeout=300, env=env)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout.splitlines()[-1]) == [0, 2]
+
+
+def test_warmup_jobs_must_be_a_positive_whole_number():
+    from quatkit.cli import build_parser
+
+    for bad in ("0", "-1", "two"):
+        with pytest.raises(SystemExit):
+            build_parser().parse_args(["warmup", "--jobs", bad])
+    assert build_parser().parse_args(["warmup", "-j", "3"]).jobs == 3
 
 
 def test_warmup_verbose_lists_compile_times_slowest_first():

@@ -131,6 +131,8 @@ def test_interpolation_helpers_exported(name):
     np.testing.assert_allclose(half(a, b), qk.from_axis_angle([0, 0, 1], 0.5), atol=1e-15)
 
 
+# one worker runs both warmup tests in turn: at once, both would compile everything
+@pytest.mark.xdist_group("warmup")
 def test_cli_info_and_warmup():
     exe = [sys.executable, "-m", "quatkit"]
     r = subprocess.run(exe + ["info"], capture_output=True, text=True, timeout=300)

@@ -19,8 +19,9 @@ Q = qk.from_euler("xyz", [0.7, -0.3, 2.1])
 
 @pytest.fixture(scope="module")
 def client():
+    # ":0": a free port for the dashboard; several test processes may start clusters at once
     cluster = distributed.LocalCluster(
-        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None
+        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0"
     )
     c = distributed.Client(cluster)
     yield c

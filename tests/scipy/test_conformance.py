@@ -91,7 +91,7 @@ def test_collected_modules_hold_quatkit_classes(run):
         assert not bad, f"{name} still holds scipy's {bad}"
 
 
-def test_failures_are_exactly_the_listed_ones(run, capsys):
+def test_failures_are_exactly_the_listed_ones(run, record_property):
     outcomes = run["outcomes"]
     failed = {k for k, v in outcomes.items() if v == "failed"}
     passed = {k for k, v in outcomes.items() if v == "passed"}
@@ -99,12 +99,13 @@ def test_failures_are_exactly_the_listed_ones(run, capsys):
     present = tuple(f"{m}.py::" for m in run["present"])
     listed = {k: r for k, r in read_list().items() if k.startswith(present)}
     ran = len(failed) + len(passed)
-    with capsys.disabled():  # the counts show in every run, captured or not
-        print(
-            f"\nscipy conformance: {len(outcomes)} collected, {len(passed)} passed, "
-            f"{len(failed)} failed ({len(listed)} listed), {len(skipped)} skipped; "
-            f"modules: {', '.join(run['present'])}"
-        )
+    # the counts show at the end of every run (tests/conftest.py), on workers too
+    record_property(
+        "summary",
+        f"scipy conformance: {len(outcomes)} collected, {len(passed)} passed, "
+        f"{len(failed)} failed ({len(listed)} listed), {len(skipped)} skipped; "
+        f"modules: {', '.join(run['present'])}",
+    )
     assert ran > 0
     new = sorted(failed - set(listed))
     fixed = sorted(set(listed) & passed)
