@@ -66,10 +66,25 @@ def _lerp(kernel, q0, q1, t, out, need: str) -> np.ndarray:
     t2 = spread(tt, bshape, dt, 0)
     if a2.flags.c_contiguous and b2.flags.c_contiguous and not t2.flags.c_contiguous:
         t2 = np.ascontiguousarray(t2)  # a broadcast t: full batches still take the flat form
-    bad = rows(kernel, n, (a2, b2, t2), target, cost=COST_SLERP)
+    flags = empty((n,), np.int8)
+    code = rows(kernel, n, (a2, b2, t2), target, flags, cost=COST_SLERP)
+    bad = _redo(kernel, code, a2, b2, t2, target, flags)
     if bad:
         raise_first_bad(((a, "q0", 4), (b, "q1", 4), (tt, "t", 0)), need)
     return finish_out(o, fo, target)
+
+
+def _redo(kernel, code: int, a, b, t, out, flags) -> int:
+    """The bad count from ``code``, what ``kernel`` returned, after running the exact
+    path for the elements its flat twin flagged (``code >= REDO``: the flat twin ran,
+    so every array is a full C-contiguous batch)."""
+    if code < _k.REDO:
+        return code
+    redo = _k.slerp_redo if kernel is _k.slerp_strided else _k.nlerp_redo
+    n = t.shape[0]
+    run(redo, n, a.reshape(-1), b.reshape(-1), t, out.reshape(-1), flags, cost=COST_SLERP,
+        parts=n // _k.CHUNK)  # fmt: skip
+    return code % _k.REDO
 
 
 def _lerp_fast(kernel, q0, q1, t, need: str):
@@ -89,7 +104,11 @@ def _lerp_fast(kernel, q0, q1, t, need: str):
         return None
     n = s[0]
     o = empty((n, 4), dt)
-    if n and rows(kernel, n, (q0, q1, t), o, cost=COST_SLERP):
+    if n == 0:
+        return o
+    flags = empty((n,), np.int8)
+    code = rows(kernel, n, (q0, q1, t), o, flags, cost=COST_SLERP)
+    if _redo(kernel, code, q0, q1, t, o, flags):
         raise_first_bad(((q0, "q0", 4), (q1, "q1", 4), (t, "t", 0)), need)
     return o
 

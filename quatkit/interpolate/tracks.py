@@ -19,6 +19,7 @@ from .._validate import (
     readonly,
     shape_text,
 )
+from ..algebra import normalize
 from .elementwise import COST_HEAVY
 
 __all__ = ["sample_tracks"]
@@ -236,9 +237,16 @@ def sample_tracks(
         # threaded only with two work items or more: chunks of samples (one track's) or
         # of keys (the pass that checks every key)
         parts = max(nt * -(-ns // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
-        badk, bad, outside = run(
+        badk, bad, outside, redo = run(
             _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
         )
+        if redo and not badk:  # keys far from unit: sample the normalised keys instead
+            k = normalize(k)
+            badk, bad, outside, redo = run(
+                _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
+            )
+            if redo:  # cannot happen: unit keys and fractions in [0, 1] are the fast case
+                raise RuntimeError("normalised keys left samples to the exact path")
         if badk:
             _raise_bad_keys(k, off)
         if bad:

@@ -133,18 +133,27 @@ def test_non_unit_inputs_name_the_same_rotations(dtype):
         )
 
 
-def test_mixed_fast_and_slow_elements_in_one_chunk():
+@pytest.mark.parametrize("n", [2 * _ki.CHUNK + 3, 9 * _ki.CHUNK + 1])
+@pytest.mark.parametrize("fn, ref", [(qk.slerp, naive.kf_slerp), (qk.nlerp, naive.nlerp)])
+def test_mixed_fast_and_slow_elements_in_one_chunk(fn, ref, n):
     # elements the vectorised path does not cover (far from unit, t outside [0, 1]) are
-    # redone exactly, the others are left alone
-    n = 2 * _ki.CHUNK + 3
+    # redone exactly by a second kernel, serial or threaded, the others are left alone
     q0 = rand_quat(n, seed=21)
     q1 = rand_quat(n, seed=22)
     t = np.random.default_rng(23).random(n)
+    plain = fn(q0, q1, t)  # every element on the fast path
     t[::97] = 1.7
+    t[5::89] = -0.4
     q0[::101] *= 3.0
-    r = qk.slerp(q0, q1, t)
-    ref = [naive.kf_slerp(a / np.linalg.norm(a), b, x) for a, b, x in zip(q0, q1, t, strict=True)]
-    same_rotation(r, ref, 1e-12)
+    q1[7::103] *= 1e-3
+    untouched = np.ones(n, bool)
+    untouched[::97] = untouched[5::89] = untouched[::101] = untouched[7::103] = False
+    r = fn(q0, q1, t)
+    want = [ref(a / np.linalg.norm(a), b / np.linalg.norm(b), x)
+            for a, b, x in zip(q0, q1, t, strict=True)]  # fmt: skip
+    same_rotation(r, want, 1e-12)
+    # the elements the fast path covers keep its bits
+    np.testing.assert_array_equal(r[untouched], plain[untouched])
 
 
 def test_constant_angular_speed():
@@ -296,3 +305,28 @@ def test_errors():
         qk.nlerp(bad, q, 0.5)
     with pytest.raises(ValueError, match=r"Expected `out` to have shape \(5, 4\), got \(4, 4\)\."):
         qk.slerp(q, q, 0.5, out=np.empty((4, 4)))
+
+
+_UNIT_CALL = """
+import numpy as np, quatkit as qk
+from quatkit._kernels.interpolate import elementwise as k
+q0, q1 = qk.random(3000, rng=1), qk.random(3000, rng=2)
+qk.slerp(q0, q1, np.linspace(0, 1, 3000))
+qk.nlerp(q0, q1, np.linspace(0, 1, 3000))
+print(sorted(d.py_func.__name__ for d in (k._slerp_flat, k._nlerp_flat, k._slerp_redo_flat,
+                                          k._nlerp_redo_flat) if d.signatures))
+"""
+
+
+def test_unit_inputs_compile_no_exact_path():
+    # compiled in memory in a fresh process: the exact path is compiled only for input
+    # that needs it (it is about half of slerp's first-call compile time)
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, QUATKIT_CACHE="0")
+    r = subprocess.run([sys.executable, "-c", _UNIT_CALL], capture_output=True, text=True,
+                       timeout=300, env=env)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split("\n")[-2] == "['_nlerp_flat', '_slerp_flat']"

@@ -163,16 +163,19 @@ def test_float32_within_1e6_of_float64():
         same_rotation(q32, q64, 1e-6)
 
 
-def test_non_unit_keys_are_normalised():
+@pytest.mark.parametrize("low, high", [(0.5, 3), (1e-160, 1e-150), (1e100, 1e150)])
+def test_non_unit_keys_are_normalised(low, high):
+    # norms near 1, tiny (squared norms subnormal) and huge; a few samples or many per key
     keys, times = ragged(4, seed=17, kmin=2)
-    scaled = [k * np.random.default_rng(18).uniform(0.5, 3, (len(k), 1)) for k in keys]
-    at = np.linspace(-1, 5, 31)
-    for method in REFS:
-        np.testing.assert_allclose(
-            qk.sample_tracks(scaled, times, at, method=method),
-            qk.sample_tracks(keys, times, at, method=method),
-            atol=1e-15,
-        )
+    rng = np.random.default_rng(18)
+    scaled = [k * rng.uniform(low, high, (len(k), 1)) for k in keys]
+    for at in (np.linspace(-1, 5, 31), np.linspace(-1, 5, 3001)):
+        for method in REFS:
+            np.testing.assert_allclose(
+                qk.sample_tracks(scaled, times, at, method=method),
+                qk.sample_tracks(keys, times, at, method=method),
+                atol=1e-15,
+            )
 
 
 def test_one_batched_kernel_call(monkeypatch):

@@ -40,12 +40,20 @@ def chunks(n):
 # compiles only the method it uses.
 
 
+# What the flat kernels return: the count of bad elements, plus REDO for each chunk in
+# which the fast path left elements to the exact one (inputs far from unit, t outside
+# [0, 1]: rare), flagged in ``flags`` (one int8 per element). The caller then runs
+# :func:`slerp_redo` / :func:`nlerp_redo` with the same arguments: the exact path is
+# compiled only by a process that meets such input (it is half of slerp's first-call
+# compile time).
+REDO = 1 << 40
+
+
 @serial
-def _slerp_flat(af, bf, t, of):
+def _slerp_flat(af, bf, t, of, flags):
     # Indices from 0 (not from a chunk start) let LLVM prove them non-negative, which it
     # needs to drop numba's wraparound of negative indices and vectorise. Flags go to an
     # int8 array: an int64 counter in the loop would halve the float32 vector length.
-    flags = np.empty(t.shape[0], np.int8)
     for i in range(t.shape[0]):
         j = 4 * i
         p = (af[j], af[j + 1], af[j + 2], af[j + 3])
@@ -56,12 +64,11 @@ def _slerp_flat(af, bf, t, of):
         of[j + 2] = r[2]
         of[j + 3] = r[3]
         flags[i] = (0 if ok else 1) + (0 if fast else 2)
-    return _redo_slerp(af, bf, t, of, flags)
+    return _tally(flags)
 
 
 @serial
-def _nlerp_flat(af, bf, t, of):
-    flags = np.empty(t.shape[0], np.int8)
+def _nlerp_flat(af, bf, t, of, flags):
     for i in range(t.shape[0]):
         j = 4 * i
         p = (af[j], af[j + 1], af[j + 2], af[j + 3])
@@ -72,79 +79,107 @@ def _nlerp_flat(af, bf, t, of):
         of[j + 2] = r[2]
         of[j + 3] = r[3]
         flags[i] = (0 if ok else 1) + (0 if fast else 2)
-    return _redo_nlerp(af, bf, t, of, flags)
-
-
-# The elements a fast path did not cover (inputs far from unit, t outside [0, 1]: rare),
-# by the path that covers any input; each returns the number of bad elements. The flags
-# are counted first and the redo loop runs only when some element needs it: LLVM
-# if-converts that loop once the exact path is inlined into it, computing the exact path
-# for every element (nlerp 1.7× slower at 10**5 when it always ran).
+    return _tally(flags)
 
 
 @serial
 def _tally(flags):
-    """``(elements flagged bad, elements flagged for the exact path)``."""
+    """Elements flagged bad, plus :data:`REDO` if any is flagged for the exact path."""
     bad = 0
     redo = 0
     for i in range(flags.shape[0]):
         bad += flags[i] & 1
-        redo += (flags[i] >> 1) & 1
-    return bad, redo
+        redo |= flags[i] & 2
+    return bad + (REDO if redo else 0)
+
+
+# The exact path for the flagged elements. A separate loop from the fast one: LLVM
+# if-converts a loop with the exact path inlined, computing it for every element (nlerp
+# 1.7x slower at 10**5 when it always ran).
 
 
 @serial
-def _redo_slerp(af, bf, t, of, flags):
-    bad, redo = _tally(flags)
-    if redo:
-        for i in range(t.shape[0]):
-            if flags[i] & 2:
-                r = slerp_exact_call(quat_row(af, i), quat_row(bf, i), t[i])[0]
-                put_quat(of, i, r[0], r[1], r[2], r[3])
-    return bad
+def _slerp_redo_flat(af, bf, t, of, flags):
+    for i in range(t.shape[0]):
+        if flags[i] & 2:
+            r = slerp_exact_call(quat_row(af, i), quat_row(bf, i), t[i])[0]
+            put_quat(of, i, r[0], r[1], r[2], r[3])
+    return 0
 
 
 @serial
-def _redo_nlerp(af, bf, t, of, flags):
-    bad, redo = _tally(flags)
-    if redo:
-        for i in range(t.shape[0]):
-            if flags[i] & 2:
-                r = nlerp_exact_call(quat_row(af, i), quat_row(bf, i), t[i])[0]
-                put_quat(of, i, r[0], r[1], r[2], r[3])
-    return bad
+def _nlerp_redo_flat(af, bf, t, of, flags):
+    for i in range(t.shape[0]):
+        if flags[i] & 2:
+            r = nlerp_exact_call(quat_row(af, i), quat_row(bf, i), t[i])[0]
+            put_quat(of, i, r[0], r[1], r[2], r[3])
+    return 0
 
 
 @batch
-def slerp_pairs(af, bf, t, of):
+def slerp_redo(af, bf, t, of, flags):
+    """After :func:`slerp_pairs` returned :data:`REDO`: the exact path for the elements
+    it flagged (same arguments)."""
+    n = t.shape[0]
+    for c in prange(chunks(n)):
+        lo = c * CHUNK
+        hi = min(n, lo + CHUNK)
+        _slerp_redo_flat(
+            af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi], flags[lo:hi]
+        )
+    return 0
+
+
+@batch
+def nlerp_redo(af, bf, t, of, flags):
+    """:func:`slerp_redo` for nlerp."""
+    n = t.shape[0]
+    for c in prange(chunks(n)):
+        lo = c * CHUNK
+        hi = min(n, lo + CHUNK)
+        _nlerp_redo_flat(
+            af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi], flags[lo:hi]
+        )
+    return 0
+
+
+@batch
+def slerp_pairs(af, bf, t, of, flags):
     """``out[i] = slerp(a[i], b[i], t[i])`` of full batches given flat (the ``(4 n,)``
-    views of C-contiguous arrays, ``t`` contiguous)."""
+    views of C-contiguous arrays, ``t`` contiguous). Returns the bad count plus a
+    multiple of :data:`REDO` when :func:`slerp_redo` must follow (``flags``: one int8
+    per element, written)."""
     n = t.shape[0]
     bad = 0
     for c in prange(chunks(n)):
         lo = c * CHUNK
         hi = min(n, lo + CHUNK)
-        bad += _slerp_flat(af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi])
+        bad += _slerp_flat(
+            af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi], flags[lo:hi]
+        )
     return bad
 
 
 @batch
-def nlerp_pairs(af, bf, t, of):
+def nlerp_pairs(af, bf, t, of, flags):
     """:func:`slerp_pairs` for nlerp."""
     n = t.shape[0]
     bad = 0
     for c in prange(chunks(n)):
         lo = c * CHUNK
         hi = min(n, lo + CHUNK)
-        bad += _nlerp_flat(af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi])
+        bad += _nlerp_flat(
+            af[4 * lo : 4 * hi], bf[4 * lo : 4 * hi], t[lo:hi], of[4 * lo : 4 * hi], flags[lo:hi]
+        )
     return bad
 
 
 @batch
-def slerp_strided(a, b, t, out):
+def slerp_strided(a, b, t, out, flags):
     """``out[i] = slerp(a[i], b[i], t[i])`` for any 2-D views (zero strides where
     broadcast). Full batches go through :func:`slerp_pairs`, whose loop vectorises
-    (``pytest benchmarks/bench_interpolate.py``)."""
+    (``pytest benchmarks/bench_interpolate.py``); ``flags`` is its scratch, unused
+    here."""
     bad = 0
     for i in prange(out.shape[0]):
         r, ok = slerp_call(row4(a, i), row4(b, i), t[i])
@@ -154,7 +189,7 @@ def slerp_strided(a, b, t, out):
 
 
 @batch
-def nlerp_strided(a, b, t, out):
+def nlerp_strided(a, b, t, out, flags):
     """:func:`slerp_strided` for nlerp (full batches: :func:`nlerp_pairs`)."""
     bad = 0
     for i in prange(out.shape[0]):

@@ -26,7 +26,7 @@ from ._slerp import (
     unit_or_scaled,
     unit_tol,
 )
-from .elementwise import _nlerp_flat, _slerp_flat, control, segment_log, unit64
+from .elementwise import REDO, _nlerp_flat, _slerp_flat, control, segment_log, unit64
 
 SLERP = 0
 NLERP = 1
@@ -444,6 +444,7 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
             k = _locate(times, o, nk, xs[j], k)
             ks[j] = k
     live = 0
+    redo = 0
     if code != STEP:
         af = np.empty(4 * m, keys.dtype)
         bf = np.empty(4 * m, keys.dtype)
@@ -458,10 +459,15 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
                 af[4 * j + c] = keys[i, c]
                 bf[4 * j + c] = keys[i + 1, c]
         if live:
+            fl = np.empty(m, np.int8)
             if code == SLERP:
-                _slerp_flat(af, bf, us, of)
+                c = _slerp_flat(af, bf, us, of, fl)
             else:
-                _nlerp_flat(af, bf, us, of)
+                c = _nlerp_flat(af, bf, us, of, fl)
+            # the fractions are in [0, 1] and the keys near unit (checked first): the
+            # fast path covers every element; if it ever did not, the caller normalises
+            # the keys and samples again
+            redo = 1 if c >= REDO else 0
     if live < m:
         for j in range(m):
             k = ks[j]
@@ -471,44 +477,60 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
                 of[4 * j + 1] = a[1]
                 of[4 * j + 2] = a[2]
                 of[4 * j + 3] = a[3]
-    return bad, outside
+    return bad, outside, redo
+
+
+# Keys whose squared norm is further from 1 than this (in float64) are normalised
+# before sampling: half of the fast path's limit (_slerp._NEAR_UNIT), so that its test,
+# in the keys' precision, always passes on the keys that are left as they are.
+FAR_KEY = 5e-5
 
 
 @serial
 def _bad_keys(keys, lo, hi):
+    """(keys that are zero or not finite, keys with a norm far from 1) in ``lo:hi``."""
     bad = 0
+    far = 0
     for i in range(lo, hi):
-        x, y, z, w = keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]
+        x, y, z, w = float(keys[i, 0]), float(keys[i, 1]), float(keys[i, 2]), float(keys[i, 3])
         n2 = x * x + y * y + z * z + w * w
         bad += 0 if (n2 > 0.0 and n2 < math.inf) else 1
-    return bad
+        far += 0 if abs(n2 - 1.0) <= FAR_KEY else 1
+    return bad, far
 
 
 @batch
 def sample_direct(keys, times, offsets, codes, at, out):
     """:func:`sample` of slerp, nlerp and step tracks from the raw keys (no
     :func:`prepare`, no velocity). Returns (keys that are not rotations, non-finite
-    sample times, samples outside their track's key range)."""
+    sample times, samples outside their track's key range, keys too far from unit for
+    the vectorised path). Nothing is sampled when the first or the last count is not
+    zero: normalise the keys and call again."""
     n = keys.shape[0]
     nc = (n + KEY_CHECK_CHUNK - 1) // KEY_CHECK_CHUNK
     badk = 0
+    far = 0
     for c in prange(nc):
         lo = c * KEY_CHECK_CHUNK
-        badk += _bad_keys(keys, lo, min(n, lo + KEY_CHECK_CHUNK))
+        b, f = _bad_keys(keys, lo, min(n, lo + KEY_CHECK_CHUNK))
+        badk += b
+        far += f
     nt = offsets.shape[0] - 1
     ns = at.shape[1]
     per = (ns + DIRECT_CHUNK - 1) // DIRECT_CHUNK
     bad = 0
     outside = 0
-    if badk:
-        return badk, bad, outside
+    redo = 0
+    if badk or far:
+        return badk, bad, outside, far
     for w in prange(nt * per):
         wi = np.int64(w)  # the parallel prange index is unsigned
         tr = wi // per
         j0 = (wi - tr * per) * DIRECT_CHUNK
-        b, x = _direct_chunk(
+        b, x, r = _direct_chunk(
             keys, times, offsets, codes, at, out, tr, j0, min(ns, j0 + DIRECT_CHUNK)
         )
         bad += b
         outside += x
-    return badk, bad, outside
+        redo += r
+    return badk, bad, outside, redo
