@@ -106,10 +106,11 @@ def warmup(verbose: bool = False, jobs: int = 1, times=None) -> tuple[int, int, 
 
     ``jobs > 1`` compiles in that many worker processes first (numba compiles one kernel
     at a time per process, holding the GIL), each taking one module and dtype at a time,
-    then loads everything into this process, which compiles whatever a worker's cache
-    entry missed (two processes saving specialisations of one kernel at the same moment
-    can lose one index entry). Then ``compiled`` counts the workers' compiles and this
-    process's, ``loaded`` what this process loaded. ``times``: a :class:`_CompileTimes`
+    then loads everything into this process, which checks that every specialisation is
+    cached (and compiles any that is not). The workers may compile one kernel at the
+    same moment: :func:`quatkit._kernels._jit._lock_cache_file` keeps the cache whole.
+    Then ``compiled`` counts the workers' compiles and this process's, ``loaded`` what
+    this process loaded. ``times``: a :class:`_CompileTimes`
     that also receives the workers' compile times."""
     from ._kernels import _jit
 

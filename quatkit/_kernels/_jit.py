@@ -65,7 +65,49 @@ def _enable_cache(dispatcher) -> None:
     try:
         dispatcher.enable_caching()
     except Exception:  # no writable cache location: compile in memory only
-        pass
+        return
+    _lock_cache_file(dispatcher)
+
+
+def _lock_cache_file(dispatcher) -> None:
+    """Make the saves and loads of ``dispatcher``'s disk cache safe between processes.
+
+    numba keeps one index per function (specialisation -> data file). A save reads the
+    index, picks the first free data-file number, writes the index back, then the data,
+    without a lock: two processes saving *different* specialisations of one function at
+    once (``quatkit warmup``'s workers, a test run over several processes, a user's
+    process pool) can both pick number 1, and the index can end up naming the other
+    process's machine code for a specialisation (a crash or a wrong result when it is
+    loaded). Here each save and each load holds an exclusive lock on ``quatkit.lock``
+    in the cache folder, so an index entry and its data are always written together
+    and read together. Where the lock cannot be taken (no ``fcntl``, a read-only
+    folder), numba's own behaviour is left."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: numba's behaviour
+        return
+    try:
+        cf = dispatcher._cache._cache_file
+        lock_path = os.path.join(cf._cache_path, "quatkit.lock")
+        save, load = cf.save, cf.load
+    except AttributeError:  # another numba layout: its own behaviour
+        return
+
+    def locked(fn):
+        def call(*args):
+            try:
+                fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o666)
+            except OSError:
+                return fn(*args)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                return fn(*args)
+            finally:
+                os.close(fd)  # releases the lock
+
+        return call
+
+    cf.save, cf.load = locked(save), locked(load)
 
 
 def _renamed(fn, suffix: str):

@@ -1,5 +1,6 @@
 """Import cost, compile-on-first-use, the disk cache, user @njit code, info/warmup."""
 
+import json
 import os
 import re
 import subprocess
@@ -152,3 +153,57 @@ def test_cli_without_command_prints_help():
         [sys.executable, "-m", "quatkit"], capture_output=True, text=True, timeout=300
     )
     assert r.returncode == 2 and "COMMAND" in r.stdout
+
+
+_RACE_MODULE = '''
+from quatkit._kernels._jit import serial
+
+
+@serial
+def tag(x):
+    return x.itemsize * 10 + x.ndim
+'''
+
+_RACE = """
+import json, sys, time
+import numpy as np
+import numba.core.caching as caching
+
+save_index = caching.IndexDataCacheFile._save_index
+
+
+def slow(self, overloads):  # widen numba's window between reading and writing its index
+    time.sleep(0.03)
+    return save_index(self, overloads)
+
+
+caching.IndexDataCacheFile._save_index = slow
+sys.path.insert(0, sys.argv[1])
+import race_probe
+
+cases = [(d, nd) for d in (np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16,
+                           np.float32, np.float64, np.complex64, np.complex128)
+         for nd in (1, 2, 3)]
+part = {"even": cases[::2], "odd": cases[1::2], "all": cases}[sys.argv[2]]
+wrong = [(np.dtype(d).name, nd) for d, nd in part
+         if race_probe.tag(np.zeros((1,) * nd, d)) != np.dtype(d).itemsize * 10 + nd]
+print(json.dumps([sum(race_probe.tag.stats.cache_hits.values()), wrong]))
+"""
+
+
+def test_processes_compiling_one_kernel_at_once_keep_the_cache_whole(tmp_path):
+    # numba's cache index is read, updated and written back by each save; two processes
+    # saving different specialisations of one kernel at once lost entries (or paired
+    # one with the other's machine code) until quatkit locked the cache folder
+    (tmp_path / "race_probe.py").write_text(_RACE_MODULE)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    run = [sys.executable, "-c", _RACE, str(tmp_path)]
+    procs = [subprocess.Popen(run + [part], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, env=env) for part in ("even", "odd")]  # fmt: skip
+    for p in procs:
+        out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+        assert json.loads(out)[1] == []
+    r = subprocess.run(run + ["all"], capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout) == [30, []]  # every specialisation loaded, each right
