@@ -237,6 +237,7 @@ def sample_tracks(
         # threaded only with two work items or more: chunks of samples (one track's) or
         # of keys (the pass that checks every key)
         parts = max(nt * -(-ns // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
+        _leaves_first(dt)
         badk, bad, outside, redo = run(
             _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
         )
@@ -289,6 +290,29 @@ def sample_tracks(
         if outside and extrapolate == "error":
             _raise_outside(a, t, off)
     return (q, w) if velocity else q
+
+
+_LEAVES_DONE: set = set()
+
+
+def _leaves_first(dt: np.dtype) -> None:
+    """Compile (or load) the direct sampler's two vectorised loops on their own before
+    the sampler, once per dtype and process. Compiled inside the sampler's own compile,
+    as a callee, ``_slerp_flat`` took 2.5-2.6 s; on its own 1.0-1.3 s, and the whole
+    cold first call went from 5.2-6.1 to 3.8-4.7 s (Intel Xeon VM; numba deep-copies
+    each inline helper's IR per call site, about 3x slower inside the larger
+    compile). With a warm cache this is two cache loads."""
+    if dt in _LEAVES_DONE:
+        return
+    from numba import types
+
+    from .._kernels.interpolate import elementwise as _ke
+
+    arr = types.Array(types.float32 if dt == np.float32 else types.float64, 1, "C")
+    sig = (arr, arr, arr, arr, types.Array(types.int8, 1, "C"))
+    _ke._slerp_flat.compile(sig)
+    _ke._nlerp_flat.compile(sig)
+    _LEAVES_DONE.add(dt)
 
 
 def _raise_bad_keys(k: np.ndarray, off: np.ndarray) -> None:
