@@ -183,21 +183,30 @@ class BatchKernel:
 
     __slots__ = ("name", "serial", "parallel", "flat")
 
-    def __init__(self, fn):
+    def __init__(self, fn, whole=None):
         self.name = f"{fn.__module__}.{fn.__qualname__}"
         self.flat = None
-        self.serial = numba.njit(cache=False, **_COMMON)(_renamed(fn, "serial"))
+        if whole is None:
+            self.serial = numba.njit(cache=False, **_COMMON)(_renamed(fn, "serial"))
+            _enable_cache(self.serial)
+            REGISTRY.append((self.name + "[serial]", self.serial))
+        else:
+            self.serial = whole
         self.parallel = numba.njit(cache=False, parallel=True, **_COMMON)(_renamed(fn, "parallel"))
-        _enable_cache(self.serial)
         _enable_cache(self.parallel)
-        REGISTRY.append((self.name + "[serial]", self.serial))
         REGISTRY.append((self.name + "[parallel]", self.parallel))
 
 
+def batch(fn=None, *, whole=None):
+    """Decorator: the body loops with ``numba.prange`` (a plain range when serial).
 
-def batch(fn) -> BatchKernel:
-    """Decorator: the body loops with ``numba.prange`` (a plain range when serial)."""
-    return BatchKernel(fn)
+    ``whole``: a :func:`serial` kernel with the same arguments and result that does the
+    whole batch in one loop, used as the serial variant instead of the body (for bodies
+    that only split the batch into chunks for the threads: a first serial call then
+    compiles one function, not that one and a chunking wrapper around it)."""
+    if fn is None:
+        return lambda f: BatchKernel(f, whole)
+    return BatchKernel(fn, whole)
 
 
 class FlatTwin:

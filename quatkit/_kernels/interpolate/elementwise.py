@@ -116,7 +116,7 @@ def _nlerp_redo_flat(af, bf, t, of, flags):
     return 0
 
 
-@batch
+@batch(whole=_slerp_redo_flat)
 def slerp_redo(af, bf, t, of, flags):
     """After :func:`slerp_pairs` returned :data:`REDO`: the exact path for the elements
     it flagged (same arguments)."""
@@ -130,7 +130,7 @@ def slerp_redo(af, bf, t, of, flags):
     return 0
 
 
-@batch
+@batch(whole=_nlerp_redo_flat)
 def nlerp_redo(af, bf, t, of, flags):
     """:func:`slerp_redo` for nlerp."""
     n = t.shape[0]
@@ -143,7 +143,7 @@ def nlerp_redo(af, bf, t, of, flags):
     return 0
 
 
-@batch
+@batch(whole=_slerp_flat)
 def slerp_pairs(af, bf, t, of, flags):
     """``out[i] = slerp(a[i], b[i], t[i])`` of full batches given flat (the ``(4 n,)``
     views of C-contiguous arrays, ``t`` contiguous). Returns the bad count plus a
@@ -160,7 +160,7 @@ def slerp_pairs(af, bf, t, of, flags):
     return bad
 
 
-@batch
+@batch(whole=_nlerp_flat)
 def nlerp_pairs(af, bf, t, of, flags):
     """:func:`slerp_pairs` for nlerp."""
     n = t.shape[0]
