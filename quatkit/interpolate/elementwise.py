@@ -60,7 +60,11 @@ def _lerp(kernel, q0, q1, t, out, need: str) -> np.ndarray:
     n = math.prod(bshape)
     if n == 0:
         return o
-    target = fo if fo is not None else empty((n, 4), dt)
+    # in place (out is q0 or q1): the flat kernels' second pass, the exact path for
+    # the elements the first one flagged, reads the inputs after the first pass wrote
+    # the result, so the result goes to a temporary first
+    inplace = fo is not None and (np.may_share_memory(fo, a) or np.may_share_memory(fo, b))
+    target = fo if fo is not None and not inplace else empty((n, 4), dt)
     a2 = spread(a, bshape, dt, 1)
     b2 = spread(b, bshape, dt, 1)
     t2 = spread(tt, bshape, dt, 0)
@@ -71,6 +75,8 @@ def _lerp(kernel, q0, q1, t, out, need: str) -> np.ndarray:
     bad = _redo(kernel, code, a2, b2, t2, target, flags)
     if bad:
         raise_first_bad(((a, "q0", 4), (b, "q1", 4), (tt, "t", 0)), need)
+    if inplace:
+        fo[...] = target
     return finish_out(o, fo, target)
 
 

@@ -330,3 +330,21 @@ def test_unit_inputs_compile_no_exact_path():
                        timeout=300, env=env)  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert r.stdout.split("\n")[-2] == "['_nlerp_flat', '_slerp_flat']"
+
+
+@pytest.mark.parametrize("fn", [qk.slerp, qk.nlerp])
+@pytest.mark.parametrize("n", [50, 3 * _ki.CHUNK + 7])
+def test_in_place_with_elements_on_the_exact_path(fn, n):
+    # the exact path runs after the vectorised one has written the result: in place, it
+    # must still see the inputs as given
+    q0 = rand_quat(n, seed=31) * 3.0  # far from unit: every element takes the exact path
+    q1 = rand_quat(n, seed=32)
+    t = np.random.default_rng(33).random(n)
+    t[::7] = 1.5
+    want = fn(q0, q1, t)
+    a = q0.copy()
+    assert fn(a, q1, t, out=a) is a
+    np.testing.assert_array_equal(a, want)
+    b = q1.copy()
+    fn(q0, b, t, out=b)
+    np.testing.assert_array_equal(b, want)
