@@ -117,7 +117,12 @@ def warmup(verbose: bool = False, jobs: int = 1, times=None) -> tuple[int, int, 
     t0 = time.perf_counter()
     by_workers = 0
     if jobs > 1 and _jit.CACHE:
-        by_workers = _warm_in_workers(jobs, verbose, times)
+        try:
+            by_workers = _warm_in_workers(jobs, verbose, times)
+        except (OSError, ImportError, RuntimeError) as e:  # no process pool here (a
+            # sandbox without semaphores, a worker that died): compile in this process
+            print(f"quatkit warmup: worker processes failed ({type(e).__name__}: {e}); "
+                  "compiling in this process", file=sys.stderr)  # fmt: skip
     compiled0, loaded0 = _jit.cache_counts()
     for modname in WARMUP_MODULES:
         for dtype in ("float32", "float64"):
@@ -256,7 +261,9 @@ def run_warmup(args) -> int:
         print("\ncompile times, slowest first (a kernel's time includes the helpers "
               "compiled for it):")
         print("\n".join(times.table()))
-    procs = f", {args.jobs} processes" if args.jobs > 1 else ""
+    from ._kernels import _jit
+
+    procs = f", {args.jobs} processes" if args.jobs > 1 and _jit.CACHE else ""
     print(f"compiled {compiled} kernel specialisations, loaded {loaded} from the cache, in "
           f"{seconds:.1f} s{procs}; cache: {cache_location()}")
     return 0

@@ -80,8 +80,12 @@ def _lock_cache_file(dispatcher) -> None:
     process's machine code for a specialisation (a crash or a wrong result when it is
     loaded). Here each save and each load holds an exclusive lock on ``quatkit.lock``
     in the cache folder, so an index entry and its data are always written together
-    and read together. Where the lock cannot be taken (no ``fcntl``, a read-only
-    folder), numba's own behaviour is left."""
+    and read together. A POSIX record lock (``lockf``), not ``flock``: a forked child
+    does not inherit it, so a fork while a save holds it cannot leave it held for the
+    child's lifetime; within one process numba's compiler lock already serialises every
+    load and save. Where the lock cannot be taken (no ``fcntl``, a read-only folder, a
+    file system without locks), numba's own behaviour is left: a cache that cannot be
+    locked never breaks a call."""
     try:
         import fcntl
     except ImportError:  # Windows: numba's behaviour
@@ -100,7 +104,10 @@ def _lock_cache_file(dispatcher) -> None:
             except OSError:
                 return fn(*args)
             try:
-                fcntl.flock(fd, fcntl.LOCK_EX)
+                try:
+                    fcntl.lockf(fd, fcntl.LOCK_EX)
+                except OSError:  # e.g. ENOLCK on a network file system
+                    pass
                 return fn(*args)
             finally:
                 os.close(fd)  # releases the lock

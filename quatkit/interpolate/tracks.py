@@ -241,13 +241,13 @@ def sample_tracks(
         badk, bad, outside, redo = run(
             _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
         )
-        if redo and not badk:  # keys far from unit: sample the normalised keys instead
-            k = normalize(k)
+        if redo and not badk:  # keys far from unit: sample with those keys normalised
+            k = _near_unit_keys(k)
             badk, bad, outside, redo = run(
                 _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
             )
-            if redo:  # cannot happen: unit keys and fractions in [0, 1] are the fast case
-                raise RuntimeError("normalised keys left samples to the exact path")
+            if redo and not badk:  # unit keys and fractions in [0, 1]: only an overflow
+                _raise_span(t, off)
         if badk:
             _raise_bad_keys(k, off)
         if bad:
@@ -313,6 +313,35 @@ def _leaves_first(dt: np.dtype) -> None:
     _ke._slerp_flat.compile(sig)
     _ke._nlerp_flat.compile(sig)
     _LEAVES_DONE.add(dt)
+
+
+def _near_unit_keys(k: np.ndarray) -> np.ndarray:
+    """``k`` with every key whose squared norm is further than half of the sampler's
+    limit (``_k.FAR_KEY``) from 1 normalised (a copy); the others keep their bits. Half,
+    in float64: the sampler tests the squared norm in the keys' own precision."""
+    k64 = k.astype(F64)
+    far = np.abs(np.einsum("ij,ij->i", k64, k64) - 1.0) > 0.5 * _k.FAR_KEY
+    out = np.array(k, copy=True, order="C")
+    out[far] = normalize(out[far])
+    return out
+
+
+def _raise_span(t: np.ndarray, off: np.ndarray) -> None:
+    """Why a sampler found a fraction outside [0, 1] for unit keys: two consecutive key
+    times whose difference overflows."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        d = np.diff(t)
+    inner = np.ones(d.shape, bool)
+    inner[off[1:-1] - 1] = False  # from one track's last key to the next track's first
+    bad = inner & ~np.isfinite(d)
+    if not bad.any():
+        raise RuntimeError("sample_tracks: unit keys left samples to the exact path")
+    i = int(np.argmax(bad))
+    tr = int(_track_of(off, i))
+    raise ValueError(
+        f"`times` of track {tr}: keys {i - off[tr]} and {i - off[tr] + 1} ({t[i]!r} and "
+        f"{t[i + 1]!r}) are too far apart for float64 (their difference overflows)."
+    )
 
 
 def _raise_bad_keys(k: np.ndarray, off: np.ndarray) -> None:

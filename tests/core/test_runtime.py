@@ -207,3 +207,25 @@ def test_processes_compiling_one_kernel_at_once_keep_the_cache_whole(tmp_path):
     r = subprocess.run(run + ["all"], capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout) == [30, []]  # every specialisation loaded, each right
+
+
+_NO_LOCKS = """
+import errno, fcntl, sys
+def no_locks(*args):
+    raise OSError(errno.ENOLCK, "No locks available")
+fcntl.lockf = no_locks
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import race_probe
+print(race_probe.tag(np.zeros(3)), race_probe.tag(np.zeros((2, 2), np.float32)))
+"""
+
+
+def test_a_cache_folder_without_locks_never_breaks_a_call(tmp_path):
+    (tmp_path / "race_probe.py").write_text(_RACE_MODULE)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    for _ in range(2):  # compile and save, then load
+        r = subprocess.run([sys.executable, "-c", _NO_LOCKS, str(tmp_path)], capture_output=True,
+                           text=True, timeout=300, env=env)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.split() == ["81", "42"]

@@ -305,3 +305,21 @@ def test_errors():
         qk.sample_tracks(packed, ptimes[:-1], at, offsets=[0, len(packed)])
     with pytest.raises(TypeError, match=r"Expected `keys` and `times` to be sequences"):
         qk.sample_tracks(packed, ptimes, at)
+
+
+@pytest.mark.parametrize("method", ["slerp", "nlerp"])
+def test_a_far_key_elsewhere_leaves_unit_keys_bit_for_bit(method):
+    # one track's keys far from unit are normalised for sampling; another track's unit
+    # keys still come back exactly at their own times
+    t = np.arange(5.0)
+    k0 = qk.random(5, rng=11)
+    k1 = qk.random(5, rng=12) * 1.5
+    q = qk.sample_tracks([k0, k1], [t, t], t, method=method)
+    np.testing.assert_array_equal(q[0], k0)
+    same_rotation(q[1], k1 / np.linalg.norm(k1, axis=1, keepdims=True), 1e-15)
+
+
+def test_key_times_whose_difference_overflows_are_named():
+    keys = qk.random(2, rng=3)
+    with pytest.raises(ValueError, match=r"`times` of track 0: keys 0 and 1 .* overflows"):
+        qk.sample_tracks(keys[None], np.array([[-1e308, 1e308]]), np.array([9e307]))

@@ -40,6 +40,8 @@ MODULES = {
     "test_rigid_transform": "RigidTransform",
 }
 MIN_PASS = 0.97
+# one worker runs this module: its fixture runs scipy's suite once per process
+pytestmark = pytest.mark.xdist_group("conformance")
 
 
 def read_list(path: Path = LIST) -> dict[str, str]:

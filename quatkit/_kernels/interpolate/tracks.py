@@ -480,9 +480,9 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
     return bad, outside, redo
 
 
-# Keys whose squared norm is further from 1 than this (in float64) are normalised
-# before sampling: half of the fast path's limit (_slerp._NEAR_UNIT), so that its test,
-# in the keys' precision, always passes on the keys that are left as they are.
+# Keys whose squared norm is further from 1 than this (computed in the keys' precision,
+# as the fast path's own test) are normalised before sampling: half of the fast path's
+# limit (_slerp._NEAR_UNIT), so that its test always passes on the keys left as they are.
 FAR_KEY = 5e-5
 
 
