@@ -339,8 +339,8 @@ def _raise_span(t: np.ndarray, off: np.ndarray) -> None:
     i = int(np.argmax(bad))
     tr = int(_track_of(off, i))
     raise ValueError(
-        f"`times` of track {tr}: keys {i - off[tr]} and {i - off[tr] + 1} ({t[i]!r} and "
-        f"{t[i + 1]!r}) are too far apart for float64 (their difference overflows)."
+        f"`times` of track {tr}: keys {i - off[tr]} and {i - off[tr] + 1} ({float(t[i])} and "
+        f"{float(t[i + 1])}) are too far apart for float64 (their difference overflows)."
     )
 
 
