@@ -117,6 +117,11 @@ def warmup(verbose: bool = False, jobs: int = 1, times=None) -> tuple[int, int, 
     t0 = time.perf_counter()
     by_workers = 0
     if jobs > 1 and _jit.CACHE:
+        from ._kernels import _store
+
+        if _store.STREAM_WINS is None:  # the streaming probe, here and once: in a worker
+            for size in (8, 4):  # it would time its kernel against its siblings' compiles
+                _store.stream_wins(size)
         try:
             by_workers = _warm_in_workers(jobs, verbose, times)
         except (OSError, ImportError, RuntimeError) as e:  # no process pool here (a

@@ -18,11 +18,11 @@ import platform
 import time
 
 from llvmlite import ir
-from numba import prange, types
+from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from ._jit import CACHE, STREAM_BYTES, batch
+from ._jit import CACHE, STREAM_BYTES
 
 __all__ = ["put", "fence", "stream_flag", "stream_wins", "BLOCK"]
 
@@ -49,9 +49,15 @@ def _address(a) -> int:
 def stream_flag(nbytes: int, out=None, inputs: tuple = ()):
     """The ``stream`` argument of a streaming kernel for an output of ``nbytes``: True
     from :data:`STREAM_BYTES` on where non-temporal stores are faster on this machine
-    (:func:`stream_wins`), unless ``out`` starts less than 128 bytes after one of the
-    ``inputs`` modulo 4 KiB (see above), None otherwise."""
-    if nbytes < STREAM_BYTES or not (STREAM_WINS if STREAM_WINS is not None else stream_wins()):
+    for the result's precision (:func:`stream_wins`; float64 when ``out`` is not given),
+    unless ``out`` starts less than 128 bytes after one of the ``inputs`` modulo 4 KiB
+    (see above), None otherwise."""
+    if nbytes < STREAM_BYTES:
+        return None
+    if STREAM_WINS is not None:
+        if not STREAM_WINS:
+            return None
+    elif not stream_wins(8 if out is None else out.dtype.itemsize):
         return None
     if out is not None:
         o = _address(out)
@@ -121,27 +127,27 @@ def fence(typingctx, stream):
 
 
 # ---------------------------------------------------------------- is streaming faster here?
-# Non-temporal stores are no win everywhere: on the AMD EPYC of benchmarks/TUNING.md they
-# made large outputs faster, on the Intel Xeon VM there they made the same kernels 2-4x
-# slower. So the choice is measured on the machine, once: :func:`stream_wins` times a
-# copy through :func:`put` both ways and caches the answer per CPU model next to numba's
-# cache. ``QUATKIT_STREAM=1`` / ``0`` decides without measuring.
+# Non-temporal stores are no win everywhere: on the AMD EPYC (Zen 1) of
+# benchmarks/TUNING.md they made large outputs faster, on the Intel Xeon VM they made the
+# same kernels 2-4x slower, and on an AMD EPYC (Zen 4) slower in float32 (one scalar
+# movntss per value where plain stores vectorise) and no faster in float64. So the choice
+# is measured on the machine, once per CPU model and precision: :func:`stream_wins` times
+# a real streaming kernel (rotate with one quaternion, the point-cloud kernel) both ways
+# and caches the answer next to numba's cache. A plain copy is no stand-in: its
+# streamed form won 2.6x on the Zen 4 where every streamed kernel lost.
+# ``QUATKIT_STREAM=1`` / ``0`` decides without measuring.
 
-#: the answer for this process (None: not asked yet); tests set it
+#: the answer for every precision in this process (None: ask :func:`stream_wins`); the
+#: environment and tests set it
 STREAM_WINS: bool | None = None
-_PROBE_FLOATS = 1 << 22  # 32 MiB of float64: past the caches of common CPUs
-_PROBE_GAIN = 0.9  # streaming must take at most 90% of the plain stores' time
-
-
-@batch
-def _probe_copy(a, out, stream):
-    """``out = a`` through :func:`put`, by blocks (the probe's kernel)."""
-    total = out.shape[0]
-    for blk in prange((total + BLOCK - 1) // BLOCK):
-        for i in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
-            put(out, i, a[i], stream)
-        fence(stream)
-    return 0
+#: measured or cached answers of this process, by itemsize
+_WINS: dict[int, bool] = {}
+_PROBE_BYTES = 1 << 25  # a 32 MiB result: past the caches of common CPUs
+# streaming must take at most 85% of the plain stores' time: where the two are close the
+# answer would flip between runs (float64 on the Zen 4: 0.83-1.04), and plain stores are
+# the form that never lost much anywhere
+_PROBE_GAIN = 0.85
+_PROBE_ROUNDS = 7
 
 
 def _cpu_key() -> str:
@@ -166,50 +172,76 @@ def _probe_file() -> str | None:
     return os.path.join(folder, "quatkit-stream-probe.json")
 
 
-def _measure() -> bool:
+def _measure(itemsize: int = 8) -> bool:
+    """Time the threaded flat kernel of ``rotate`` with one quaternion into a 32 MiB
+    result, with plain and with non-temporal stores, in turn: the same specialisations
+    (read-only points, C-contiguous matrix) that ``quatkit.rotate`` calls."""
     import numpy as np
 
-    a = np.ones(_PROBE_FLOATS)
-    out = np.empty_like(a)
-    copy = _probe_copy.parallel
-    copy(a, out, None)
-    copy(a, out, True)
+    from . import rotation
+
+    dt = np.float64 if itemsize == 8 else np.float32
+    n = _PROBE_BYTES // (3 * itemsize)
+    v = np.full(3 * n, 0.5, dt)
+    v.flags.writeable = False
+    out = np.empty_like(v)
+    m = np.ascontiguousarray(np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], dt))
+    z = rotation.NO_SHIFT
+    kernel = rotation.rotate_one_flat.parallel
+    kernel(m, z, z, False, v, out, None)
+    kernel(m, z, z, False, v, out, True)
     plain, streamed = [], []
-    for _ in range(5):
+    for _ in range(_PROBE_ROUNDS):
         for stream, ts in ((None, plain), (True, streamed)):
             t0 = time.perf_counter()
-            copy(a, out, stream)
+            kernel(m, z, z, False, v, out, stream)
             ts.append(time.perf_counter() - t0)
-    return sorted(streamed)[2] <= _PROBE_GAIN * sorted(plain)[2]
+    mid = _PROBE_ROUNDS // 2
+    return sorted(streamed)[mid] <= _PROBE_GAIN * sorted(plain)[mid]
 
 
-def stream_wins() -> bool:
-    """Whether non-temporal stores write large outputs faster on this machine: the
-    environment's ``QUATKIT_STREAM``, else the cached answer for this CPU model, else a
-    measurement (about 0.1 s, once per machine), cached when the cache is writable."""
+def _size_key(itemsize: int) -> str:
+    return f"float{8 * itemsize}"
+
+
+def stream_wins(itemsize: int = 8) -> bool:
+    """Whether non-temporal stores write large outputs of ``itemsize``-byte floats faster
+    on this machine: the environment's ``QUATKIT_STREAM`` (every precision), else the
+    cached answer for this CPU model, else a measurement (about 0.1 s plus one compile,
+    once per machine and precision), cached when the cache is writable."""
     global STREAM_WINS
     env = os.environ.get("QUATKIT_STREAM", "").strip().lower()
     if env:
         STREAM_WINS = env not in ("0", "false", "no", "off")
         return STREAM_WINS
-    key, path = _cpu_key(), _probe_file()
+    if itemsize in _WINS:
+        return _WINS[itemsize]
+    key, path, size = _cpu_key(), _probe_file(), _size_key(itemsize)
+    known: dict = {}
     if path is not None:
         try:
             with open(path, encoding="utf-8") as f:
                 known = json.load(f)
-            if isinstance(known, dict) and isinstance(known.get(key), bool):
-                STREAM_WINS = known[key]
-                return STREAM_WINS
         except (OSError, ValueError):
-            pass
-    STREAM_WINS = _measure()
+            known = {}
+        # answers by precision; a bare bool is an earlier probe's (a plain copy), not kept
+        mine = known.get(key) if isinstance(known, dict) else None
+        if isinstance(mine, dict) and isinstance(mine.get(size), bool):
+            _WINS[itemsize] = mine[size]
+            return mine[size]
+    wins = _WINS[itemsize] = _measure(itemsize)
     if path is not None:
         try:
             from .._files import atomic_open
 
+            known = known if isinstance(known, dict) else {}
+            mine = known.get(key)
+            mine = dict(mine) if isinstance(mine, dict) else {}
+            mine[size] = wins
+            known[key] = mine
             os.makedirs(os.path.dirname(path), exist_ok=True)
             with atomic_open(path, "w", encoding="utf-8") as f:
-                json.dump({key: STREAM_WINS}, f)
+                json.dump(known, f)
         except OSError:  # an unwritable cache only means measuring again next time
             pass
-    return STREAM_WINS
+    return wins

@@ -106,29 +106,50 @@ def test_large_outputs_stream_where_streaming_wins(monkeypatch):
 def test_the_streaming_probe_is_measured_once_and_cached(monkeypatch, tmp_path):
     monkeypatch.delenv("QUATKIT_STREAM", raising=False)
     path = tmp_path / "probe.json"
+    key = _store._cpu_key()
     monkeypatch.setattr(_store, "_probe_file", lambda: str(path))
+    monkeypatch.setattr(_store, "_WINS", {})
     calls = []
-    monkeypatch.setattr(_store, "_measure", lambda: calls.append(1) or True)
+    monkeypatch.setattr(_store, "_measure", lambda size=8: calls.append(size) or size == 8)
     monkeypatch.setattr(_store, "STREAM_WINS", None)
     assert _store.stream_flag(_store.STREAM_BYTES) is True  # asks the probe on first use
-    assert calls == [1] and _store.STREAM_WINS is True
-    assert json.loads(path.read_text()) == {_store._cpu_key(): True}
-    monkeypatch.setattr(_store, "_measure", lambda: pytest.fail("measured again"))
-    assert _store.stream_wins() is True  # read back from the cache file
-    path.write_text(json.dumps({_store._cpu_key(): False}))
+    assert calls == [8]
+    assert json.loads(path.read_text()) == {key: {"float64": True}}
+    # each precision is measured on its own: float32 results are asked about separately
+    out32 = np.empty(_store.STREAM_BYTES // 4, np.float32)
+    assert _store.stream_flag(out32.nbytes, out32) is None
+    assert calls == [8, 4]
+    assert json.loads(path.read_text()) == {key: {"float64": True, "float32": False}}
+    monkeypatch.setattr(_store, "_measure", lambda size=8: pytest.fail("measured again"))
+    assert _store.stream_wins(8) is True and _store.stream_wins(4) is False  # this process
+    monkeypatch.setattr(_store, "_WINS", {})
+    assert _store.stream_wins(8) is True and _store.stream_wins(4) is False  # the file
+    path.write_text(json.dumps({key: {"float64": False}, "another cpu": {"float64": True}}))
+    monkeypatch.setattr(_store, "_WINS", {})
     assert _store.stream_wins() is False
+    # an answer of the earlier probe (a bare bool, from a plain copy) is measured again,
+    # and other CPUs' answers are kept
+    path.write_text(json.dumps({key: True, "another cpu": {"float64": True}}))
+    monkeypatch.setattr(_store, "_WINS", {})
+    monkeypatch.setattr(_store, "_measure", lambda size=8: False)
+    assert _store.stream_wins() is False
+    want = {key: {"float64": False}, "another cpu": {"float64": True}}
+    assert json.loads(path.read_text()) == want
     path.write_text("not json")  # a damaged cache is measured again, never an error
-    monkeypatch.setattr(_store, "_measure", lambda: False)
-    assert _store.stream_wins() is False
-    monkeypatch.setenv("QUATKIT_STREAM", "1")  # the environment decides without measuring
-    monkeypatch.setattr(_store, "_measure", lambda: pytest.fail("measured despite the env"))
+    monkeypatch.setattr(_store, "_WINS", {})
+    monkeypatch.setattr(_store, "_measure", lambda size=8: True)
     assert _store.stream_wins() is True
+    monkeypatch.setenv("QUATKIT_STREAM", "1")  # the environment decides without measuring
+    monkeypatch.setattr(_store, "_measure", lambda size=8: pytest.fail("measured despite the env"))
+    monkeypatch.setattr(_store, "_WINS", {})
+    assert _store.stream_wins() is True and _store.stream_wins(4) is True
     monkeypatch.setenv("QUATKIT_STREAM", "0")
     assert _store.stream_wins() is False
 
 
-def test_the_streaming_probe_measures_a_real_answer():
-    assert _store._measure() in (True, False)
+@pytest.mark.parametrize("itemsize", [8, 4])
+def test_the_streaming_probe_measures_a_real_answer(itemsize):
+    assert _store._measure(itemsize) in (True, False)
 
 
 @pytest.mark.parametrize("variant", ["serial", "parallel"])
