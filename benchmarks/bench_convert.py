@@ -2,9 +2,12 @@
 against the element-wise kernels.
 
 For each op at N (default 10**6, float64): quatkit's median time, the bound (bytes read
-and written / the copy bandwidth measured first in this run by
-:func:`quatkit.bench.bandwidth.measure_bandwidth`), the multiple of the bound and the
-target multiple of issue 13. Then ``sample_tracks`` (slerp and squad, sorted sample
+and written / the copy bandwidth), the multiple of the bound and the target multiple of
+issue 13. The ops and a copy and a triad of 128 MiB arrays (the bandwidth, the larger
+of the two as :func:`quatkit.bench.bandwidth.measure_bandwidth` gives it) take turns in every round,
+and the multiple is the median of the rounds' own multiples: on a shared host the speed
+of the machine changes within seconds, and each op is then measured against the
+bandwidth of the same moments. Then ``sample_tracks`` (slerp and squad, sorted sample
 times) against element-wise ``slerp`` / ``squad`` on the same number of samples: one long
 track (as many keys as samples) and many short ones.
 
@@ -26,18 +29,48 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_plainloop import header  # noqa: E402
 
 import quatkit as qk  # noqa: E402
+from quatkit._dispatch import variant  # noqa: E402
+from quatkit._kernels import bench as _kb  # noqa: E402
 from quatkit.bench import data  # noqa: E402
 from quatkit.bench.bandwidth import measure_bandwidth  # noqa: E402
 
 
-def _median(fn, rounds: int) -> float:
-    fn()
-    ts = []
-    for _ in range(rounds):
+def copy_sampler(mib: int = 128):
+    """A callable timing one threaded copy and one triad of ``mib`` MiB arrays; returns
+    the larger bandwidth in bytes per second (``Bandwidth.best``, arrays counted as
+    :func:`measure_bandwidth` counts them)."""
+    n = mib * (1 << 20) // 8
+    a, b, c = np.ones(n), np.ones(n), np.ones(n)
+    copy, triad = variant(_kb.copy, n), variant(_kb.triad, n)
+    copy(a, b)
+    triad(a, b, c, 3.0)
+
+    def sample() -> float:
         t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+        copy(a, b)
+        t1 = time.perf_counter()
+        triad(a, b, c, 3.0)
+        t2 = time.perf_counter()
+        return max(2 * a.nbytes / (t1 - t0), 3 * a.nbytes / (t2 - t1))
+
+    return sample
+
+
+def interleaved(fns: dict, rounds: int, sample) -> tuple[dict, list]:
+    """Per-op call times and the bandwidth, all taking turns in each of ``rounds``
+    (the order reversed every other round)."""
+    for f in fns.values():
+        f()
+    names = list(fns)
+    ts = {k: [] for k in names}
+    bws = []
+    for r in range(rounds):
+        bws.append(sample())
+        for k in names if r % 2 == 0 else reversed(names):
+            t0 = time.perf_counter()
+            fns[k]()
+            ts[k].append(time.perf_counter() - t0)
+    return ts, bws
 
 
 def conversions(n: int):
@@ -65,7 +98,7 @@ def conversions(n: int):
     }
 
 
-def tracks_rows(n: int, rounds: int, bw) -> None:
+def tracks_rows(n: int, rounds: int, sample) -> None:
     rng = np.random.default_rng(5)
     keys = qk.unflip(data.quats(n))
     times = np.sort(rng.uniform(0, 1, n))
@@ -85,23 +118,20 @@ def tracks_rows(n: int, rounds: int, bw) -> None:
         "squad, 1 track": lambda: qk.sample_tracks(keys[None], times[None], at, method="squad"),
         f"squad, {short_t} tracks x 10 keys": lambda: qk.sample_tracks(kk, tt, aa, method="squad"),
     }
-    for f in fns.values():
-        f()
-    ts = {k: [] for k in fns}
-    for _ in range(rounds):
-        for k, f in fns.items():
-            t0 = time.perf_counter()
-            f()
-            ts[k].append(time.perf_counter() - t0)
+    ts, bws = interleaved(fns, rounds, sample)
     med = {k: statistics.median(v) for k, v in ts.items()}
-    bound = n * (4 + 1 + 4) * 8 / bw.best  # keys + times read, samples written
+    moved = n * (4 + 1 + 4) * 8  # keys + times read, samples written
+    bound = moved / statistics.median(bws)
     print(
         f"\nkeyframe sampling, {n} sorted samples, float64 "
         "(target: ≤ 1.5x element-wise, ≤ 5x bound)"
     )
     for k, v in med.items():
-        ref = med["element-wise squad" if "squad" in k else "element-wise slerp"]
-        print(f"{k:<32}{v * 1e3:>9.2f} ms  ÷ element-wise {v / ref:5.2f}  x bound {v / bound:6.2f}")
+        ref = "element-wise squad" if "squad" in k else "element-wise slerp"
+        # per round against the element-wise kernel and the bandwidth of that round
+        rel = statistics.median(a / b for a, b in zip(ts[k], ts[ref]))
+        mult = statistics.median(a * b / moved for a, b in zip(ts[k], bws))
+        print(f"{k:<32}{v * 1e3:>9.2f} ms  ÷ element-wise {rel:5.2f}  x bound {mult:6.2f}")
     print(f"(bound {bound * 1e3:.3f} ms)")
 
 
@@ -114,17 +144,24 @@ def main(argv=None) -> int:
     rounds = 5 if args.quick else 15
     bw = measure_bandwidth(mib=128, repeat=5)
     header(bw)
-    print(f"\nconversions, N={n} float64, medians of {rounds}")
+    convs = conversions(n)
+    sample = copy_sampler()
+    ts, bws = interleaved({k: v[0] for k, v in convs.items()}, rounds, sample)
+    print(f"\nconversions, N={n} float64, medians of {rounds} rounds; bandwidth (copy / "
+          f"triad, the larger) in the same rounds {statistics.median(bws) / 1e9:.1f} GB/s (range "
+          f"{min(bws) / 1e9:.1f}-{max(bws) / 1e9:.1f})")  # fmt: skip
     print(f"{'op':<18}{'quatkit':>11}{'bound':>10}{'x bound':>9}{'target':>8}")
-    for name, (fn, elems, target) in conversions(n).items():
-        tm = _median(fn, rounds)
-        bound = n * elems * 8 / bw.best
-        flag = "" if tm / bound <= target else "  (over)"
+    for name, (_, elems, target) in convs.items():
+        tm = statistics.median(ts[name])
+        bound = n * elems * 8 / statistics.median(bws)
+        # each round's time against that round's bandwidth
+        mult = statistics.median(t * b / (n * elems * 8) for t, b in zip(ts[name], bws))
+        flag = "" if mult <= target else "  (over)"
         print(
             f"{name:<18}{tm * 1e3:>9.3f}ms{bound * 1e3:>8.3f}ms"
-            f"{tm / bound:>9.2f}{target:>8.1f}{flag}"
+            f"{mult:>9.2f}{target:>8.1f}{flag}"
         )
-    tracks_rows(n, rounds, bw)
+    tracks_rows(n, rounds, sample)
     return 0
 
 
