@@ -410,7 +410,9 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
     (walking the keys when the times are sorted), its key pair copied out (held samples
     take a valid dummy pair) with its fraction, then the element-wise kernel's
     vectorised loop over all of them (a loop over gathered rows does not vectorise),
-    then the held ones written."""
+    then the held ones written. Returns (non-finite sample times, samples outside the
+    keys, 1 if the vectorised loop left elements); with a non-finite sample time
+    nothing is sampled."""
     o = offsets[tr]
     nk = offsets[tr + 1] - o
     row = 0 if at.shape[0] == 1 else tr
@@ -418,25 +420,23 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
     first = times[o]
     final = times[o + nk - 1]
     m = j1 - j0
-    last_pair = keys.shape[0] - 2  # a pair that exists (when there are two keys)
-    xs = np.empty(m, times.dtype)
+    xs = at[row, j0:j1]
     ks = np.empty(m, np.int64)
-    us = np.empty(m, keys.dtype)
     of = out[tr].reshape(-1)[4 * j0 : 4 * j1]
+    # the sample times are checked in loops that only count (they vectorise: 2.4 ->
+    # 0.65 ms a million, one thread, AMD EPYC) and then used where they are
     bad = 0
     outside = 0
-    ordered = True
-    prev = -math.inf
     for j in range(m):
-        x = at[row, j0 + j]
-        fin = x - x == 0.0
-        bad += 0 if fin else 1
-        x = x if fin else first
-        outside += 1 if (x < first or x > final) else 0
-        ordered = ordered and x >= prev
-        prev = x
-        xs[j] = x
-    if ordered:
+        x = xs[j]
+        bad += np.int64(not (x - x == 0.0))
+        outside += np.int64((x < first) | (x > final))
+    if bad:  # the caller refuses the sample times: nothing to sample
+        return bad, outside, 0
+    down = 0
+    for j in range(1, m):
+        down += np.int64(xs[j] < xs[j - 1])
+    if down == 0:
         _walk(times, o, nk, xs, ks)
     else:
         k = -1
@@ -445,19 +445,32 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
             ks[j] = k
     live = 0
     redo = 0
-    if code != STEP:
+    if code != STEP and nk >= 2:  # (a one-key track holds its key everywhere)
+        us = np.empty(m, keys.dtype)
         af = np.empty(4 * m, keys.dtype)
         bf = np.empty(4 * m, keys.dtype)
+        lo_i = o
+        hi_i = o + nk - 2  # the last pair of this track
+        # without branches: a held sample takes the nearest pair of its track and the
+        # fraction 0 (its row is written below); the division of such a pair may be
+        # 0 / 0, and is not used (8.6 -> 7.4 ms a million, one thread, AMD EPYC)
         for j in range(m):
             k = ks[j]
-            i = o + max(k, 0)
-            held = k < 0 or k == nk - 1
-            us[j] = 0.0 if held else (xs[j] - times[i]) / (times[i + 1] - times[i])
-            live += 0 if held else 1
-            i = min(i, last_pair) if held else i
-            for c in range(4):
-                af[4 * j + c] = keys[i, c]
-                bf[4 * j + c] = keys[i + 1, c]
+            i = min(max(o + k, lo_i), hi_i)
+            held = (k < 0) | (k == nk - 1)
+            u = (xs[j] - times[i]) / (times[i + 1] - times[i])
+            us[j] = 0.0 if held else u
+            live += np.int64(not held)
+            a0, a1, a2, a3 = keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]
+            b0, b1, b2, b3 = keys[i + 1, 0], keys[i + 1, 1], keys[i + 1, 2], keys[i + 1, 3]
+            af[4 * j] = a0
+            af[4 * j + 1] = a1
+            af[4 * j + 2] = a2
+            af[4 * j + 3] = a3
+            bf[4 * j] = b0
+            bf[4 * j + 1] = b1
+            bf[4 * j + 2] = b2
+            bf[4 * j + 3] = b3
         if live:
             fl = np.empty(m, np.int8)
             if code == SLERP:
