@@ -150,6 +150,8 @@ def main(argv=None) -> int:
     print(f"\nconversions, N={n} float64, medians of {rounds} rounds; bandwidth (copy / "
           f"triad, the larger) in the same rounds {statistics.median(bws) / 1e9:.1f} GB/s (range "
           f"{min(bws) / 1e9:.1f}-{max(bws) / 1e9:.1f})")  # fmt: skip
+    print("(quatkit and bound: medians; x bound: the median of each round's time over "
+          "that round's bound)")  # fmt: skip
     print(f"{'op':<18}{'quatkit':>11}{'bound':>10}{'x bound':>9}{'target':>8}")
     for name, (_, elems, target) in convs.items():
         tm = statistics.median(ts[name])

@@ -120,10 +120,16 @@ def warmup(verbose: bool = False, jobs: int = 1, times=None) -> tuple[int, int, 
         from ._kernels import _store
 
         if _store.STREAM_WINS is None:  # the streaming probe, here and once: in a worker
-            for size in (8, 4):  # it would time its kernel against its siblings' compiles
-                _store.stream_wins(size)
+            # it would time its kernel against its siblings' compiles
+            before = _jit.cache_counts()[0]
+            try:
+                for size in (8, 4):
+                    _store.stream_wins(size)
+            except (OSError, MemoryError, RuntimeError):  # then each worker asks itself
+                pass
+            by_workers += _jit.cache_counts()[0] - before  # the probe's compiles
         try:
-            by_workers = _warm_in_workers(jobs, verbose, times)
+            by_workers += _warm_in_workers(jobs, verbose, times)
         except (OSError, ImportError, RuntimeError) as e:  # no process pool here (a
             # sandbox without semaphores, a worker that died): compile in this process
             print(f"quatkit warmup: worker processes failed ({type(e).__name__}: {e}); "

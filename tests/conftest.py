@@ -13,6 +13,11 @@ settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
 
+# The streaming-store probe times a kernel once per CPU and caches the answer for every
+# later process: timed beside a test run's other workers its answer would be noise.
+# Tests of streaming set quatkit._kernels._store.STREAM_WINS themselves.
+os.environ.setdefault("QUATKIT_STREAM", "0")
+
 
 # Lines a test records as ``record_property("summary", line)`` are printed at the end of
 # the run; user properties travel from pytest-xdist workers to the main process.

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import threading
 import time
 
 from llvmlite import ir
@@ -151,16 +152,37 @@ _PROBE_ROUNDS = 7
 
 
 def _cpu_key() -> str:
-    model = platform.processor() or ""
+    """This CPU, as precisely as the system says: the model name alone is "AMD EPYC"
+    on both a Zen 1 and a Zen 4 VM, whose answers differ."""
+    fields = {}
     try:
         with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
             for line in f:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
+                name, sep, value = line.partition(":")
+                name = name.strip()
+                if not sep or name in fields:
+                    if not line.strip():  # the first processor's block is enough
+                        break
+                    continue
+                if name in ("model name", "cpu family", "model", "stepping"):
+                    fields[name] = value.strip()
     except OSError:
         pass
-    return f"{platform.machine()} {model} {os.cpu_count()} cpus"
+    model = fields.get("model name") or platform.processor() or ""
+    try:
+        import llvmlite.binding as llvm
+
+        arch = llvm.get_host_cpu_name()
+    except Exception:  # noqa: BLE001 - only a finer key
+        arch = ""
+    parts = [platform.machine(), model, arch]
+    if "cpu family" in fields:
+        parts.append(
+            f"family {fields['cpu family']} model {fields.get('model', '?')} "
+            f"stepping {fields.get('stepping', '?')}"
+        )
+    parts.append(f"{os.cpu_count()} cpus")
+    return " ".join(p for p in parts if p)
 
 
 def _probe_file() -> str | None:
@@ -204,11 +226,15 @@ def _size_key(itemsize: int) -> str:
     return f"float{8 * itemsize}"
 
 
+_PROBE_LOCK = threading.Lock()
+
+
 def stream_wins(itemsize: int = 8) -> bool:
     """Whether non-temporal stores write large outputs of ``itemsize``-byte floats faster
     on this machine: the environment's ``QUATKIT_STREAM`` (every precision), else the
     cached answer for this CPU model, else a measurement (about 0.1 s plus one compile,
-    once per machine and precision), cached when the cache is writable."""
+    once per machine and precision), cached when the cache is writable. Threads asking
+    at once wait for one measurement."""
     global STREAM_WINS
     env = os.environ.get("QUATKIT_STREAM", "").strip().lower()
     if env:
@@ -216,32 +242,46 @@ def stream_wins(itemsize: int = 8) -> bool:
         return STREAM_WINS
     if itemsize in _WINS:
         return _WINS[itemsize]
-    key, path, size = _cpu_key(), _probe_file(), _size_key(itemsize)
-    known: dict = {}
-    if path is not None:
-        try:
-            with open(path, encoding="utf-8") as f:
-                known = json.load(f)
-        except (OSError, ValueError):
-            known = {}
-        # answers by precision; a bare bool is an earlier probe's (a plain copy), not kept
-        mine = known.get(key) if isinstance(known, dict) else None
+    with _PROBE_LOCK:
+        if itemsize in _WINS:  # another thread measured meanwhile
+            return _WINS[itemsize]
+        key, path, size = _cpu_key(), _probe_file(), _size_key(itemsize)
+        mine = _read_probe(path).get(key)
+        # answers by precision; a bare bool is an earlier probe's (a plain copy): not kept
         if isinstance(mine, dict) and isinstance(mine.get(size), bool):
             _WINS[itemsize] = mine[size]
             return mine[size]
-    wins = _WINS[itemsize] = _measure(itemsize)
-    if path is not None:
-        try:
-            from .._files import atomic_open
+        wins = _measure(itemsize)
+        _WINS[itemsize] = wins
+        if path is not None:
+            _store_probe(path, key, size, wins)
+        return wins
 
-            known = known if isinstance(known, dict) else {}
-            mine = known.get(key)
-            mine = dict(mine) if isinstance(mine, dict) else {}
-            mine[size] = wins
-            known[key] = mine
-            os.makedirs(os.path.dirname(path), exist_ok=True)
-            with atomic_open(path, "w", encoding="utf-8") as f:
-                json.dump(known, f)
-        except OSError:  # an unwritable cache only means measuring again next time
-            pass
-    return wins
+
+def _read_probe(path: str | None) -> dict:
+    if path is None:
+        return {}
+    try:
+        with open(path, encoding="utf-8") as f:
+            known = json.load(f)
+    except (OSError, ValueError):
+        return {}
+    return known if isinstance(known, dict) else {}
+
+
+def _store_probe(path: str, key: str, size: str, wins: bool) -> None:
+    """Add one answer to the file, read again just before it is replaced (another
+    process may have added its own while this one measured)."""
+    try:
+        from .._files import atomic_open
+
+        known = _read_probe(path)
+        mine = known.get(key)
+        mine = dict(mine) if isinstance(mine, dict) else {}
+        mine[size] = wins
+        known[key] = mine
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with atomic_open(path, "w", encoding="utf-8") as f:
+            json.dump(known, f)
+    except OSError:  # an unwritable cache only means measuring again next time
+        pass

@@ -241,12 +241,12 @@ def sample_tracks(
         badk, bad, outside, redo = run(
             _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
         )
-        if redo and not badk:  # keys far from unit: sample with those keys normalised
+        if redo and not badk and not bad:  # keys far from unit: normalise those keys
             k = _near_unit_keys(k)
             badk, bad, outside, redo = run(
                 _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
             )
-            if redo and not badk:  # unit keys and fractions in [0, 1]: only an overflow
+            if redo and not badk and not bad:  # unit keys, fractions in [0, 1]: an overflow
                 _raise_span(t, off)
         if badk:
             _raise_bad_keys(k, off)

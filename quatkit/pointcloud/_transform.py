@@ -64,7 +64,9 @@ class Plan:
         d3 = _k.NO_SHIFT if d is None else tuple(float(x) for x in d)
         # ``src`` as a read-only view, whether it is one (a memory-mapped file) or not:
         # one kernel specialisation for both
-        nt = stream(dst, (src,))
+        # plain stores on worker threads: no serial kernel is compiled for streaming,
+        # and the streaming probe never runs beside other work
+        nt = stream(dst, (src,)) if parallel else None
         return int(
             rows(
                 _k.rotate_one,
@@ -83,7 +85,9 @@ class Plan:
         if n == 0:
             return 0
         z = _k.NO_SHIFT
-        nt = stream(dst, (src,))
+        # plain stores on worker threads: no serial kernel is compiled for streaming,
+        # and the streaming probe never runs beside other work
+        nt = stream(dst, (src,)) if parallel else None
         return int(
             rows(
                 _k.rotate_one, n, (readonly(src),), dst, nt, lead=(self.matrix, z, z, False),

@@ -147,6 +147,76 @@ def test_the_streaming_probe_is_measured_once_and_cached(monkeypatch, tmp_path):
     assert _store.stream_wins() is False
 
 
+def test_threads_asking_at_once_measure_once(monkeypatch, tmp_path):
+    import threading
+    import time
+
+    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
+    monkeypatch.setattr(_store, "_probe_file", lambda: str(tmp_path / "probe.json"))
+    monkeypatch.setattr(_store, "_WINS", {})
+    monkeypatch.setattr(_store, "STREAM_WINS", None)
+    calls = []
+
+    def slow(size=8):
+        calls.append(size)
+        time.sleep(0.2)
+        return False
+
+    monkeypatch.setattr(_store, "_measure", slow)
+    got = []
+    threads = [threading.Thread(target=lambda: got.append(_store.stream_wins(8))) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert calls == [8] and got == [False] * 4
+
+
+def test_an_answer_written_meanwhile_by_another_process_is_kept(monkeypatch, tmp_path):
+    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
+    path = tmp_path / "probe.json"
+    key = _store._cpu_key()
+    monkeypatch.setattr(_store, "_probe_file", lambda: str(path))
+    monkeypatch.setattr(_store, "_WINS", {})
+
+    def other_process_writes_first(size=8):
+        path.write_text(json.dumps({key: {"float64": True}}))
+        return False
+
+    monkeypatch.setattr(_store, "_measure", other_process_writes_first)
+    assert _store.stream_wins(4) is False
+    assert json.loads(path.read_text()) == {key: {"float64": True, "float32": False}}
+
+
+def test_the_cpu_key_names_more_than_the_model_name():
+    key = _store._cpu_key()
+    assert key.endswith(" cpus")
+    try:
+        with open("/proc/cpuinfo") as f:
+            family = any(line.startswith("cpu family") for line in f)
+    except OSError:
+        family = False
+    if family:  # x86 Linux: a Zen 1 and a Zen 4 both call themselves "AMD EPYC"
+        assert " family " in key and " model " in key and " stepping " in key
+
+
+def test_serial_point_cloud_calls_never_stream(monkeypatch):
+    # a worker thread's call (parallel=False) neither asks the probe nor streams
+    from quatkit.pointcloud import _transform
+
+    monkeypatch.setattr(_store, "STREAM_BYTES", 0)
+    monkeypatch.setattr(_store, "STREAM_WINS", None)
+    monkeypatch.setattr(_store, "stream_wins", lambda size=8: pytest.fail("probe asked"))
+    src = np.random.default_rng(3).normal(size=(N, 3))
+    q = qk.random(1, rng=2)[0]
+    plan = _transform.make_plan(q)
+    dst = np.empty_like(src)
+    plan.points(src, dst, parallel=False)
+    np.testing.assert_allclose(dst, Rotation.from_quat(q).apply(src), rtol=0, atol=1e-12)
+    plan.normals(src, dst, parallel=False)
+    np.testing.assert_allclose(dst, Rotation.from_quat(q).apply(src), rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("itemsize", [8, 4])
 def test_the_streaming_probe_measures_a_real_answer(itemsize):
     assert _store._measure(itemsize) in (True, False)
