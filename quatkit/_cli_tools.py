@@ -57,7 +57,7 @@ def info_lines() -> list[tuple[str, str]]:
     import scipy
 
     from . import __version__
-    from ._kernels import _jit
+    from ._kernels import _jit, _store
 
     layer, threads = threading_info()
     rows = [
@@ -73,6 +73,7 @@ def info_lines() -> list[tuple[str, str]]:
         ("parallel threshold", f"{_jit.PARALLEL_THRESHOLD} elements"),
         ("cache", cache_location()),
         ("SVML", "active" if numba.config.USING_SVML else "not active"),
+        ("streaming stores", _store.known_answers()),
     ]
     for name in OPTIONAL:
         try:
@@ -281,7 +282,7 @@ def run_warmup(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("info", help="versions, threading layer, threads, cache, SVML")
+    p = sub.add_parser("info", help="versions, threading layer, threads, cache, SVML, streaming")
     p.set_defaults(run=run_info)
     p = sub.add_parser("warmup", help="compile and cache every kernel for float32 and float64")
     p.add_argument("-v", "--verbose", action="store_true",

@@ -285,3 +285,24 @@ def _store_probe(path: str, key: str, size: str, wins: bool) -> None:
             json.dump(known, f)
     except OSError:  # an unwritable cache only means measuring again next time
         pass
+
+
+def known_answers() -> str:
+    """What this process would decide, for ``quatkit info``, without measuring:
+    the environment's choice, or the answers in this process and the cache file."""
+    env = os.environ.get("QUATKIT_STREAM", "").strip().lower()
+    if env:
+        on = env not in ("0", "false", "no", "off")
+        return f"{'on' if on else 'off'} (QUATKIT_STREAM={env})"
+    if STREAM_WINS is not None:
+        return "on" if STREAM_WINS else "off"
+    mine = _read_probe(_probe_file()).get(_cpu_key())
+    mine = mine if isinstance(mine, dict) else {}
+    parts = []
+    for itemsize in (8, 4):
+        size = _size_key(itemsize)
+        ans = _WINS.get(itemsize, mine.get(size))
+        word = "not measured yet" if not isinstance(ans, bool) else ("on" if ans else "off")
+        parts.append(f"{size} {word}")
+    return ", ".join(parts) + f" (from {STREAM_BYTES >> 20} MiB, measured once per CPU)"
+

@@ -138,7 +138,7 @@ def test_cli_info_and_warmup():
     exe = [sys.executable, "-m", "quatkit"]
     r = subprocess.run(exe + ["info"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    for key in ("numba", "threading layer", "threads", "cache", "SVML"):
+    for key in ("numba", "threading layer", "threads", "cache", "SVML", "streaming stores"):
         assert key in r.stdout
     r = subprocess.run(exe + ["warmup"], capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr

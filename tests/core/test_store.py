@@ -217,6 +217,22 @@ def test_serial_point_cloud_calls_never_stream(monkeypatch):
     np.testing.assert_allclose(dst, Rotation.from_quat(q).apply(src), rtol=0, atol=1e-12)
 
 
+def test_info_reports_the_answers_without_measuring(monkeypatch, tmp_path):
+    path = tmp_path / "probe.json"
+    monkeypatch.setattr(_store, "_probe_file", lambda: str(path))
+    monkeypatch.setattr(_store, "_WINS", {})
+    monkeypatch.setattr(_store, "STREAM_WINS", None)
+    monkeypatch.setattr(_store, "_measure", lambda size=8: pytest.fail("measured"))
+    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
+    got = _store.known_answers()
+    assert "float64 not measured yet" in got and "float32 not measured yet" in got
+    path.write_text(json.dumps({_store._cpu_key(): {"float64": True}}))
+    got = _store.known_answers()
+    assert "float64 on" in got and "float32 not measured yet" in got
+    monkeypatch.setenv("QUATKIT_STREAM", "0")
+    assert _store.known_answers() == "off (QUATKIT_STREAM=0)"
+
+
 @pytest.mark.parametrize("itemsize", [8, 4])
 def test_the_streaming_probe_measures_a_real_answer(itemsize):
     assert _store._measure(itemsize) in (True, False)
