@@ -140,19 +140,12 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
 
 
 def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
-    m = np.empty((1, 3, 3), dt)
-    x, y, z, w = q.reshape(4).tolist()
-    top = max(abs(x), abs(y), abs(z), abs(w))
-    # an exact power-of-two scaling, so that norms of 1e-200 or 1e200 work; between these
-    # bounds the squared norm neither overflows nor underflows, and scaling by a power of
-    # two would not change a bit of the matrix, so it is skipped (3 of the 10 us of a
-    # one-quaternion rotate of 1000 vectors)
-    lo, hi = (1e-60, 1e60) if q.dtype == np.float64 else (1e-8, 1e8)
-    if 0.0 < top < np.inf and not (lo < top < hi):
-        q = np.ldexp(q, -np.frexp(top)[1]).astype(q.dtype)
-    if run(_k.to_matrix, 1, q.reshape(1, 4), m, None):
-        raise_bad_quat(q, "q")
-    return m[0]
+    """The (3, 3) matrix of the one quaternion ``q`` (4 values), of dtype ``dt``
+    (:func:`quatkit._kernels.rotation.one_matrix`: norms far from 1 rescaled exactly)."""
+    m = np.empty((3, 3), dt)
+    if _k.one_matrix(q.reshape(4), m):
+        raise_bad_quat(q.reshape(1, 4), "q")
+    return m
 
 
 def from_axis_angle(axis, angle, degrees: bool = False) -> np.ndarray:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, flat_twin, inline, scalar
+from ._jit import batch, flat_twin, inline, scalar, serial
 from ._layout import row_step as _step
 from ._mathfn import atan2, atan2_into, sincos_into
 from ._scalar import finite3, pow2_scaled, qrotate, qrotate_t, valid_rotation
@@ -258,6 +258,45 @@ def to_matrix(q, out, stream):
             put(out, (i, 2, 2), 1.0 - (xx + yy), stream)
         fence(stream)
         bad += nb
+    return bad
+
+
+@serial
+def one_matrix(q, m):
+    """The (3, 3) matrix ``m`` of the one quaternion ``q`` (shape (4,)) with the
+    arithmetic of :func:`to_matrix`, after an exact power-of-two rescaling of a ``q``
+    whose largest component is outside (1e-60, 1e60) (float32: (1e-8, 1e8)): norms of
+    1e-200 or 1e200 work, and between these bounds the squared norm neither overflows
+    nor underflows (a rescaling would not change a bit). Returns 1 when ``q`` is not a
+    rotation. One call where a 1-row :func:`to_matrix` and its Python checks took 3 us
+    of a 12 us ``rotate`` of 1000 vectors (AMD EPYC)."""
+    x, y, z, w = q[0], q[1], q[2], q[3]
+    top = max(max(abs(float(x)), abs(float(y))), max(abs(float(z)), abs(float(w))))
+    lo = 1e-60 if q.itemsize == 8 else 1e-8
+    hi = 1e60 if q.itemsize == 8 else 1e8
+    if top > 0.0 and top < math.inf and not (top > lo and top < hi):
+        e = -math.frexp(top)[1]
+        s = np.empty(4, q.dtype)  # each scaled value rounded once to q's dtype
+        s[0] = math.ldexp(float(x), e)
+        s[1] = math.ldexp(float(y), e)
+        s[2] = math.ldexp(float(z), e)
+        s[3] = math.ldexp(float(w), e)
+        x, y, z, w = s[0], s[1], s[2], s[3]
+    bad = 0 if valid_rotation((x, y, z, w)) else 1
+    n2 = x * x + y * y + z * z + w * w
+    t = 2.0 / n2
+    xx, yy, zz = t * x * x, t * y * y, t * z * z
+    xy, xz, yz = t * x * y, t * x * z, t * y * z
+    wx, wy, wz = t * w * x, t * w * y, t * w * z
+    m[0, 0] = 1.0 - (yy + zz)
+    m[0, 1] = xy - wz
+    m[0, 2] = xz + wy
+    m[1, 0] = xy + wz
+    m[1, 1] = 1.0 - (xx + zz)
+    m[1, 2] = yz - wx
+    m[2, 0] = xz - wy
+    m[2, 1] = yz + wx
+    m[2, 2] = 1.0 - (xx + yy)
     return bad
 
 
