@@ -94,14 +94,14 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
         if fp is not None:
             q2, v2, o, o2, n = fp
             if q2 is not q and n >= _ONE_MIN:  # one quaternion, many vectors
-                _rotate(q2, v2, o2, n, True, inverse)
+                _rotate(q2, v2, o2, n, True, inverse, q, v)
             elif n and (
                 _rotate_small(q2, v2, o2, -1.0 if inverse else 1.0)
                 if n < _SMALL
                 else _rotate_rows(n, q2, v2, o2, -1.0 if inverse else 1.0)
             ):
-                raise_bad_quat(q2, "q")  # raises when q is the bad one
-                raise_nonfinite(v2, "v")
+                raise_bad_quat(q, "q")  # raises when q is the bad one; named in the
+                raise_nonfinite(v, "v")  # caller's shapes, as on every other path
             return o
     qa = as_quat(q, "q")
     va = as_last(v, 3, "v")
@@ -125,7 +125,7 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
     qr = q if qr is None else qr
     vr = v if vr is None else vr
     if one:
-        m = _one_matrix(q, out.dtype)
+        m = _one_matrix(q, out.dtype, qr)
         if inverse:  # C order, as without inverse: one kernel specialisation for both
             m = np.ascontiguousarray(m.T)
         z = _k.NO_SHIFT
@@ -139,12 +139,13 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         raise_nonfinite(vr, "v")
 
 
-def _one_matrix(q: np.ndarray, dt) -> np.ndarray:
+def _one_matrix(q: np.ndarray, dt, qr=None) -> np.ndarray:
     """The (3, 3) matrix of the one quaternion ``q`` (4 values), of dtype ``dt``
-    (:func:`quatkit._kernels.rotation.one_matrix`: norms far from 1 rescaled exactly)."""
+    (:func:`quatkit._kernels.rotation.one_matrix`: norms far from 1 rescaled exactly).
+    A bad ``q`` is named in the shape of ``qr``, the caller's array."""
     m = np.empty((3, 3), dt)
     if _k.one_matrix(q.reshape(4), m):
-        raise_bad_quat(q.reshape(1, 4), "q")
+        raise_bad_quat(q if qr is None else qr, "q")
     return m
 
 

@@ -264,7 +264,7 @@ def _read_probe(path: str | None) -> dict:
     try:
         with open(path, encoding="utf-8") as f:
             known = json.load(f)
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # unreadable or not ours: no answers
         return {}
     return known if isinstance(known, dict) else {}
 
@@ -304,5 +304,6 @@ def known_answers() -> str:
         ans = _WINS.get(itemsize, mine.get(size))
         word = "not measured yet" if not isinstance(ans, bool) else ("on" if ans else "off")
         parts.append(f"{size} {word}")
-    return ", ".join(parts) + f" (from {STREAM_BYTES >> 20} MiB, measured once per CPU)"
+    size = f"{STREAM_BYTES >> 20} MiB" if STREAM_BYTES >= 1 << 20 else f"{STREAM_BYTES} bytes"
+    return ", ".join(parts) + f" (from {size}, measured once per CPU)"
 

@@ -137,6 +137,24 @@ def test_single_quaternion_many_vectors_zero_norm():
         qk.rotate(np.zeros(4), np.ones((100, 3)))
 
 
+def _message(*args, **kw) -> str:
+    with pytest.raises(ValueError) as e:
+        qk.rotate(*args, **kw)
+    return str(e.value)
+
+
+@pytest.mark.parametrize("bad", [[0.0, 0, 0, 0], [np.nan, 0, 0, 1], [0, np.inf, 0, 1]])
+def test_one_bad_quaternion_is_named_alike_for_few_and_many_vectors(bad):
+    # many vectors go the matrix way, few the paired way: the message is the same, for
+    # a list, an array, mixed precisions and a given result
+    for q in (bad, np.array(bad), np.array(bad, np.float32)):
+        few = _message(q, np.ones((3, 3)))
+        for v in (np.ones((100, 3)), np.ones((100, 3), np.float32)):
+            assert _message(q, v) == few
+            out = np.empty(v.shape, np.result_type(np.asarray(q), v))
+            assert _message(q, v, out=out) == few
+
+
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 @pytest.mark.parametrize(
     "call, name",
