@@ -229,6 +229,14 @@ def _size_key(itemsize: int) -> str:
 _PROBE_LOCK = threading.Lock()
 
 
+def _env_choice() -> tuple[bool, str] | None:
+    """``QUATKIT_STREAM`` as (on, the value given), or None when it is not set."""
+    env = os.environ.get("QUATKIT_STREAM", "").strip().lower()
+    if not env:
+        return None
+    return env not in ("0", "false", "no", "off"), env
+
+
 def stream_wins(itemsize: int = 8) -> bool:
     """Whether non-temporal stores write large outputs of ``itemsize``-byte floats faster
     on this machine: the environment's ``QUATKIT_STREAM`` (every precision), else the
@@ -236,9 +244,9 @@ def stream_wins(itemsize: int = 8) -> bool:
     once per machine and precision), cached when the cache is writable. Threads asking
     at once wait for one measurement."""
     global STREAM_WINS
-    env = os.environ.get("QUATKIT_STREAM", "").strip().lower()
-    if env:
-        STREAM_WINS = env not in ("0", "false", "no", "off")
+    env = _env_choice()
+    if env is not None:
+        STREAM_WINS = env[0]
         return STREAM_WINS
     if itemsize in _WINS:
         return _WINS[itemsize]
@@ -290,10 +298,9 @@ def _store_probe(path: str, key: str, size: str, wins: bool) -> None:
 def known_answers() -> str:
     """What this process would decide, for ``quatkit info``, without measuring:
     the environment's choice, or the answers in this process and the cache file."""
-    env = os.environ.get("QUATKIT_STREAM", "").strip().lower()
-    if env:
-        on = env not in ("0", "false", "no", "off")
-        return f"{'on' if on else 'off'} (QUATKIT_STREAM={env})"
+    env = _env_choice()
+    if env is not None:
+        return f"{'on' if env[0] else 'off'} (QUATKIT_STREAM={env[1]})"
     if STREAM_WINS is not None:
         return "on" if STREAM_WINS else "off"
     mine = _read_probe(_probe_file()).get(_cpu_key())

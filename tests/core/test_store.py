@@ -103,15 +103,23 @@ def test_large_outputs_stream_where_streaming_wins(monkeypatch):
     assert _store.stream_flag(1 << 40) is None
 
 
-def test_the_streaming_probe_is_measured_once_and_cached(monkeypatch, tmp_path):
-    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
+@pytest.fixture
+def fresh_probe(monkeypatch, tmp_path):
+    """No environment choice, no answers in this process, the cache file in tmp_path
+    (returned, not yet written)."""
     path = tmp_path / "probe.json"
-    key = _store._cpu_key()
+    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
     monkeypatch.setattr(_store, "_probe_file", lambda: str(path))
     monkeypatch.setattr(_store, "_WINS", {})
+    monkeypatch.setattr(_store, "STREAM_WINS", None)
+    return path
+
+
+def test_the_streaming_probe_is_measured_once_and_cached(monkeypatch, fresh_probe):
+    path = fresh_probe
+    key = _store._cpu_key()
     calls = []
     monkeypatch.setattr(_store, "_measure", lambda size=8: calls.append(size) or size == 8)
-    monkeypatch.setattr(_store, "STREAM_WINS", None)
     assert _store.stream_flag(_store.STREAM_BYTES) is True  # asks the probe on first use
     assert calls == [8]
     assert json.loads(path.read_text()) == {key: {"float64": True}}
@@ -147,14 +155,10 @@ def test_the_streaming_probe_is_measured_once_and_cached(monkeypatch, tmp_path):
     assert _store.stream_wins() is False
 
 
-def test_threads_asking_at_once_measure_once(monkeypatch, tmp_path):
+def test_threads_asking_at_once_measure_once(monkeypatch, fresh_probe):
     import threading
     import time
 
-    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
-    monkeypatch.setattr(_store, "_probe_file", lambda: str(tmp_path / "probe.json"))
-    monkeypatch.setattr(_store, "_WINS", {})
-    monkeypatch.setattr(_store, "STREAM_WINS", None)
     calls = []
 
     def slow(size=8):
@@ -172,12 +176,9 @@ def test_threads_asking_at_once_measure_once(monkeypatch, tmp_path):
     assert calls == [8] and got == [False] * 4
 
 
-def test_an_answer_written_meanwhile_by_another_process_is_kept(monkeypatch, tmp_path):
-    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
-    path = tmp_path / "probe.json"
+def test_an_answer_written_meanwhile_by_another_process_is_kept(monkeypatch, fresh_probe):
+    path = fresh_probe
     key = _store._cpu_key()
-    monkeypatch.setattr(_store, "_probe_file", lambda: str(path))
-    monkeypatch.setattr(_store, "_WINS", {})
 
     def other_process_writes_first(size=8):
         path.write_text(json.dumps({key: {"float64": True}}))
@@ -217,13 +218,9 @@ def test_serial_point_cloud_calls_never_stream(monkeypatch):
     np.testing.assert_allclose(dst, Rotation.from_quat(q).apply(src), rtol=0, atol=1e-12)
 
 
-def test_info_reports_the_answers_without_measuring(monkeypatch, tmp_path):
-    path = tmp_path / "probe.json"
-    monkeypatch.setattr(_store, "_probe_file", lambda: str(path))
-    monkeypatch.setattr(_store, "_WINS", {})
-    monkeypatch.setattr(_store, "STREAM_WINS", None)
+def test_info_reports_the_answers_without_measuring(monkeypatch, fresh_probe):
+    path = fresh_probe
     monkeypatch.setattr(_store, "_measure", lambda size=8: pytest.fail("measured"))
-    monkeypatch.delenv("QUATKIT_STREAM", raising=False)
     got = _store.known_answers()
     assert "float64 not measured yet" in got and "float32 not measured yet" in got
     path.write_text(json.dumps({_store._cpu_key(): {"float64": True}}))
