@@ -36,6 +36,7 @@ def _warmup(dtype: np.dtype, n: int) -> None:
         fn(q, p, t)
         fn(q[:, None], p[None, :1], t[:, None])
     elementwise.squad(q, p, q, p, t)
+    elementwise.squad(q[:1], p, q, p, t)  # broadcast: the strided kernel
     times = np.arange(n + 1, dtype=np.float64)
     elementwise.squad_controls(q)
     elementwise.squad_controls(q, times)

@@ -222,7 +222,16 @@ def squad(q0, q1, s0, s1, t) -> np.ndarray:
         return o
     q2 = [spread(x, bshape, dt, 1) for x in qs]
     t2 = spread(tt, bshape, dt, 0)
-    if run(_k.squad, n, *q2, t2, fo, cost=COST_HEAVY):
+    full = all(x.flags.c_contiguous for x in q2)
+    if full and not t2.flags.c_contiguous:
+        t2 = np.ascontiguousarray(t2)  # a broadcast t: full batches still take the flat form
+    flags = empty((n,), np.int8)
+    code = rows(_k.squad_strided, n, (*q2, t2), fo, flags, cost=COST_HEAVY)
+    if code >= _k.REDO:  # the flat form ran and flagged elements for the scalar path
+        run(_k.squad_redo, n, *(x.reshape(-1) for x in q2), t2, fo.reshape(-1), flags,
+            cost=COST_HEAVY, parts=n // _k.CHUNK)  # fmt: skip
+        code %= _k.REDO
+    if code:
         raise_first_bad(
             [(x, nm, 4) for x, nm in zip(qs, names, strict=True)] + [(tt, "t", 0)], "squad"
         )

@@ -231,23 +231,42 @@ def sample_tracks(
         return (q, w) if velocity else q
     _check_times(t, off)
     n = k.shape[0]
-    if not velocity and ns and n * DIRECT_SPAN >= nt * ns and not (codes == _k.SQUAD).any():
-        # no squad track, no velocity, few samples per key: straight from the keys
-        # (no passes over every key first; see _k.sample_direct)
+    squad = bool((codes == _k.SQUAD).any())
+    if not velocity and ns and (squad or n * DIRECT_SPAN >= nt * ns):
+        # no velocity, and squad or few samples per key: straight from the keys (no
+        # passes over every key first but, for squad, one that makes the control points;
+        # see _k.sample_direct)
         # threaded only with two work items or more: chunks of samples (one track's) or
         # of keys (the pass that checks every key)
         parts = max(nt * -(-ns // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
         _leaves_first(dt)
+        # read-only views whichever way the arrays came (as for prepare below): one
+        # kernel specialisation serves them all
+        t = readonly(t)
+        src = readonly(k)
+        ctrl = empty((0, 4), dt)
+        if squad:
+            src = empty((n, 4), dt)
+            ctrl = empty((n, 4), dt)
+            track = np.repeat(np.arange(nt, dtype=np.int64), np.diff(off))
+            kf = readonly(np.ascontiguousarray(k).reshape(-1))
+            if run(_k.squad_keys, n, kf, t, off, track, codes, src.reshape(-1),
+                   ctrl.reshape(-1), cost=COST_HEAVY, parts=-(-n // _k.KEY_CHUNK)):  # fmt: skip
+                _raise_bad_keys(k, off)
+            src = readonly(src)
+        ctrl = readonly(ctrl)
         badk, bad, outside, redo = run(
-            _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
-        )
-        if redo and not badk and not bad:  # keys far from unit: normalise those keys
-            k = _near_unit_keys(k)
+            _k.sample_direct, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY,
+            parts=parts,
+        )  # fmt: skip
+        if redo and not badk and not bad and not squad:  # keys far from unit: normalise
+            src = readonly(_near_unit_keys(k))
             badk, bad, outside, redo = run(
-                _k.sample_direct, nt * ns, k, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
-            )
-            if redo and not badk and not bad:  # unit keys, fractions in [0, 1]: an overflow
-                _raise_span(t, off)
+                _k.sample_direct, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY,
+                parts=parts,
+            )  # fmt: skip
+        if redo and not badk and not bad:  # unit keys, fractions in [0, 1]: an overflow
+            _raise_span(t, off)
         if badk:
             _raise_bad_keys(k, off)
         if bad:
@@ -312,6 +331,7 @@ def _leaves_first(dt: np.dtype) -> None:
     sig = (arr, arr, arr, arr, types.Array(types.int8, 1, "C"))
     _ke._slerp_flat.compile(sig)
     _ke._nlerp_flat.compile(sig)
+    _ke._squad_flat.compile(sig[:2] + sig[:2] + sig[2:])
     _LEAVES_DONE.add(dt)
 
 

@@ -27,6 +27,42 @@ def test_squad_matches_the_recipe(dtype):
     same_rotation(r, ref, tol(dtype, 10))
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("case", ["unit", "scaled", "extrapolated"])
+def test_squad_full_batches_equal_the_strided_kernel(dtype, case):
+    """Full C-contiguous batches take the flat kernel (three vectorised slerp passes
+    over each chunk, the scalar path for what they flag); one broadcast input takes the
+    strided kernel. Both give the same bits."""
+    rng = np.random.default_rng(7)
+    n = 5000  # more than one chunk, and threaded
+    q = [rand_quat(n, seed=s).astype(dtype) for s in range(4)]
+    t = rng.uniform(0, 1, n).astype(dtype)
+    if case == "scaled":  # far from unit: every element goes to the scalar path
+        q = [x * dtype(rng.uniform(0.1, 10)) for x in q]
+    elif case == "extrapolated":  # t outside [0, 1] for some elements
+        t = (t * 3 - 1).astype(dtype)
+    full = qk.squad(np.repeat(q[0][:1], n, 0), *q[1:], t)
+    strided = qk.squad(q[0][:1], *q[1:], t)  # q0 broadcast: zero strides
+    assert full.dtype == dtype
+    assert np.array_equal(full, strided)
+    assert np.all(np.isfinite(full))
+    if case == "extrapolated":  # (the bits are the point; accuracy is for t in [0, 1])
+        return
+    u = [qk.normalize(x.astype(np.float64)) for x in q]  # squad normalises its inputs
+    ref = [naive.squad(u[0][0], *(x[i] for x in u[1:]), float(t[i])) for i in range(30)]
+    same_rotation(full[:30], ref, tol(dtype))
+
+
+def test_squad_full_batch_names_a_bad_element():
+    q = [rand_quat(5000, seed=s) for s in range(4)]
+    q[2][3333] = 0.0
+    with pytest.raises(ValueError, match=r"`s0` .*index 3333"):
+        qk.squad(*q, np.full(5000, 0.5))
+    q[2][3333] = 1.0
+    with pytest.raises(ValueError, match=r"`t` .*index 4000"):
+        qk.squad(*q, np.where(np.arange(5000) == 4000, np.nan, 0.5))
+
+
 def test_squad_broadcasts():
     k = smooth_keys(4, seed=1)
     s = qk.squad_controls(k)

@@ -178,9 +178,12 @@ def test_non_unit_keys_are_normalised(low, high):
             )
 
 
-def test_one_batched_kernel_call(monkeypatch):
+@pytest.mark.parametrize(
+    ("name", "velocity"), [("sample_direct", None), ("squad_keys", None), ("sample", "world")]
+)
+def test_one_batched_kernel_call(monkeypatch, name, velocity):
     calls = []
-    real = _kt.sample
+    real = getattr(_kt, name)
 
     class Counting:  # the kernel as the dispatch layer sees it, counting variant look-ups
         flat = None
@@ -195,9 +198,11 @@ def test_one_batched_kernel_call(monkeypatch):
             calls.append("parallel")
             return real.parallel
 
-    monkeypatch.setattr(_kt, "sample", Counting())
+    monkeypatch.setattr(_kt, name, Counting())
     keys, times = ragged(50, seed=19)
-    qk.sample_tracks(keys, times, np.linspace(0, 3, 40), method=["slerp", "squad"] * 25)
+    qk.sample_tracks(
+        keys, times, np.linspace(0, 3, 40), method=["slerp", "squad"] * 25, velocity=velocity
+    )
     assert len(calls) == 1  # one kernel call for all 50 tracks
 
 

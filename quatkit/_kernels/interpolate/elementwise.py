@@ -205,25 +205,100 @@ flat_twin(nlerp_strided, nlerp_pairs, min_rows=0, streams=False, chunk=CHUNK)
 
 
 @batch
-def squad(q0, q1, s0, s1, t, out):
-    """The article's ``slerp(slerp(q0, q1, t), slerp(s0, s1, t), 2t(1-t))``."""
+def squad_strided(q0, q1, s0, s1, t, out, flags):
+    """The article's ``slerp(slerp(q0, q1, t), slerp(s0, s1, t), 2t(1-t))`` for any 2-D
+    views (zero strides where broadcast). Full batches go through :func:`squad_pairs`,
+    whose loop vectorises; ``flags`` is its scratch, unused here."""
     bad = 0
     for i in prange(out.shape[0]):
         ti = t[i]
         T = type(ti)
-        p, ok0 = slerp_call(
-            (q0[i, 0], q0[i, 1], q0[i, 2], q0[i, 3]), (q1[i, 0], q1[i, 1], q1[i, 2], q1[i, 3]), ti
-        )
-        r, ok1 = slerp_call(
-            (s0[i, 0], s0[i, 1], s0[i, 2], s0[i, 3]), (s1[i, 0], s1[i, 1], s1[i, 2], s1[i, 3]), ti
-        )
+        p, ok0 = slerp_call(row4(q0, i), row4(q1, i), ti)
+        r, ok1 = slerp_call(row4(s0, i), row4(s1, i), ti)
         s, _ = slerp_call(p, r, T(2.0) * ti * (T(1.0) - ti))
-        out[i, 0] = s[0]
-        out[i, 1] = s[1]
-        out[i, 2] = s[2]
-        out[i, 3] = s[3]
+        put4(out, i, s)
         bad += 0 if (ok0 and ok1) else 1
     return bad
+
+
+@serial
+def _squad_flat(q0f, q1f, s0f, s1f, t, of, flags):
+    """The three slerps of squad, each a pass of :func:`_slerp_flat` over the chunk (the
+    same arithmetic as :func:`squad_strided` wherever all three take the fast path;
+    one loop doing all three does not vectorise); an element where one of them does
+    not is flagged for :func:`squad_redo`."""
+    m = t.shape[0]
+    pf = np.empty(4 * m, of.dtype)
+    rf = np.empty(4 * m, of.dtype)  # (not ``of``: aliased rows keep a loop scalar)
+    f0 = np.empty(m, np.int8)
+    f1 = np.empty(m, np.int8)
+    h = np.empty(m, t.dtype)
+    T = t.dtype.type
+    for i in range(m):
+        h[i] = T(2.0) * t[i] * (T(1.0) - t[i])
+    _slerp_flat(q0f, q1f, t, pf, f0)
+    _slerp_flat(s0f, s1f, t, rf, f1)
+    _slerp_flat(pf, rf, h, of, flags)
+    for i in range(m):
+        a = f0[i] | f1[i]
+        flags[i] = (a & 1) | ((a | flags[i]) & 2)
+    return _tally(flags)
+
+
+@serial
+def _squad_redo_flat(q0f, q1f, s0f, s1f, t, of, flags):
+    for i in range(t.shape[0]):
+        if flags[i] & 2:
+            ti = t[i]
+            T = type(ti)
+            p = slerp_call(quat_row(q0f, i), quat_row(q1f, i), ti)[0]
+            r = slerp_call(quat_row(s0f, i), quat_row(s1f, i), ti)[0]
+            s = slerp_call(p, r, T(2.0) * ti * (T(1.0) - ti))[0]
+            put_quat(of, i, s[0], s[1], s[2], s[3])
+    return 0
+
+
+@batch(whole=_squad_redo_flat)
+def squad_redo(q0f, q1f, s0f, s1f, t, of, flags):
+    """After :func:`squad_pairs` returned :data:`REDO`: the scalar path for the elements
+    it flagged (same arguments)."""
+    n = t.shape[0]
+    for c in prange(chunks(n)):
+        lo = c * CHUNK
+        hi = min(n, lo + CHUNK)
+        _squad_redo_flat(
+            q0f[4 * lo : 4 * hi],
+            q1f[4 * lo : 4 * hi],
+            s0f[4 * lo : 4 * hi],
+            s1f[4 * lo : 4 * hi],
+            t[lo:hi],
+            of[4 * lo : 4 * hi],
+            flags[lo:hi],
+        )
+    return 0
+
+
+@batch(whole=_squad_flat)
+def squad_pairs(q0f, q1f, s0f, s1f, t, of, flags):
+    """:func:`squad_strided` of full batches given flat (see :func:`slerp_pairs`)."""
+    n = t.shape[0]
+    bad = 0
+    for c in prange(chunks(n)):
+        lo = c * CHUNK
+        hi = min(n, lo + CHUNK)
+        bad += _squad_flat(
+            q0f[4 * lo : 4 * hi],
+            q1f[4 * lo : 4 * hi],
+            s0f[4 * lo : 4 * hi],
+            s1f[4 * lo : 4 * hi],
+            t[lo:hi],
+            of[4 * lo : 4 * hi],
+            flags[lo:hi],
+        )
+    return bad
+
+
+flat_twin(squad_strided, squad_pairs, min_rows=0, streams=False, chunk=CHUNK)
 
 
 @batch

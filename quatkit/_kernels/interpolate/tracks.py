@@ -16,6 +16,7 @@ from numba import prange
 
 from .._jit import batch, called, inline, scalar, serial
 from .._layout import put4, row4
+from .._mathfn import atan2_fast, sincos_fast
 from ._deriv import nlerp_d, rates, slerp_d
 from ._slerp import (
     combine,
@@ -26,7 +27,15 @@ from ._slerp import (
     unit_or_scaled,
     unit_tol,
 )
-from .elementwise import REDO, _nlerp_flat, _slerp_flat, control, segment_log, unit64
+from .elementwise import (
+    REDO,
+    _nlerp_flat,
+    _slerp_flat,
+    _squad_flat,
+    control,
+    segment_log,
+    unit64,
+)
 
 SLERP = 0
 NLERP = 1
@@ -148,6 +157,128 @@ def prepare(keys, times, offsets, track, codes, kq, ctrl, seg, logs):
         _controls_pass(
             kq, times, offsets, track, codes, logs, ctrl, seg, lo, min(n, lo + KEY_CHUNK)
         )
+    return bad
+
+
+@serial
+def _squad_block(kf, times, offsets, track, codes, kqf, cf, lo, hi):
+    """Unit keys ``lo:hi`` and their control points (:func:`_control_at`'s formula,
+    with ``atan2`` and ``sin``/``cos`` as vectorisable polynomials), of keys given flat
+    (``(4 n,)``): each stage a loop over the block, the units and logs of the
+    neighbouring keys computed again rather than waited for. Returns the number of keys
+    that are not rotations.
+
+    The vectorised loops index views from 0: LLVM must see non-negative indices to
+    drop numba's wraparound of negative ones, which keeps a loop scalar."""
+    n = kf.shape[0] // 4
+    d = 1 if lo > 0 else 0  # the key before the block, when there is one
+    a0 = lo - d
+    m = min(hi + 1, n) - a0
+    h = hi - lo
+    kin = kf[4 * lo : 4 * hi]
+    kb = kqf[4 * lo : 4 * hi]
+    cb = cf[4 * lo : 4 * hi]
+    T = kqf.dtype.type
+    one = T(1.0)
+    tol = unit_tol(one)
+    bad = 0
+    for j in range(h):
+        x, y, z, w = kin[4 * j], kin[4 * j + 1], kin[4 * j + 2], kin[4 * j + 3]
+        n2 = x * x + y * y + z * z + w * w  # as _unit_row
+        s = one / math.sqrt(n2) if abs(n2 - one) > tol else one
+        bad += np.int64(not ((n2 > T(0.0)) & (n2 < T(math.inf))))
+        kb[4 * j] = x * s
+        kb[4 * j + 1] = y * s
+        kb[4 * j + 2] = z * s
+        kb[4 * j + 3] = w * s
+    # float64 units (unit64) of the keys a0:a0+m, flat
+    kin = kf[4 * a0 : 4 * (a0 + m)]
+    uf = np.empty(4 * m)
+    for j in range(m):
+        x, y, z, w = kin[4 * j], kin[4 * j + 1], kin[4 * j + 2], kin[4 * j + 3]
+        n2 = x * x + y * y + z * z + w * w
+        s = one / math.sqrt(n2) if abs(n2 - one) > tol else one
+        x, y, z, w = float(x * s), float(y * s), float(z * s), float(w * s)
+        n2 = x * x + y * y + z * z + w * w
+        nn = math.sqrt(n2)
+        keep = abs(n2 - 1.0) <= 1.7763568394002505e-15
+        uf[4 * j] = x if keep else x / nn
+        uf[4 * j + 1] = y if keep else y / nn
+        uf[4 * j + 2] = z if keep else z / nn
+        uf[4 * j + 3] = w if keep else w / nn
+    # row j + 1: the log of segment j -> j + 1 (segment_log); row 0 and the last row,
+    # which no key that uses them has, are zero
+    lf = np.zeros(3 * (m + 1))
+    for j in range(m - 1):
+        ax, ay, az, aw = uf[4 * j], uf[4 * j + 1], uf[4 * j + 2], uf[4 * j + 3]
+        bx, by, bz, bw = uf[4 * j + 4], uf[4 * j + 5], uf[4 * j + 6], uf[4 * j + 7]
+        # conj(a) b
+        rx = aw * bx - ax * bw - ay * bz + az * by
+        ry = aw * by + ax * bz - ay * bw - az * bx
+        rz = aw * bz - ax * by + ay * bx - az * bw
+        rw = aw * bw + ax * bx + ay * by + az * bz
+        sg = -1.0 if rw < 0.0 else 1.0
+        rx, ry, rz, rw = sg * rx, sg * ry, sg * rz, sg * rw
+        v = math.sqrt(rx * rx + ry * ry + rz * rz)
+        k = atan2_fast(v, rw) / v
+        k = 0.0 if v == 0.0 else k
+        lf[3 * j + 3] = k * rx
+        lf[3 * j + 4] = k * ry
+        lf[3 * j + 5] = k * rz
+    # the weights of the logs around each key (scalar: it reads the track's method and
+    # bounds); a key that is its own control point gets 0 and 0, and is copied below
+    wn = np.empty(h)
+    wp = np.empty(h)
+    own = 0
+    for i in range(lo, hi):
+        tr = track[i]
+        inner = codes[tr] == SQUAD and i != offsets[tr] and i != offsets[tr + 1] - 1
+        own += 0 if inner else 1
+        dn = times[i] - times[i - 1] if inner else 0.0
+        dp = times[i + 1] - times[i] if inner else 0.0
+        wn[i - lo] = dn / (2.0 * (dn + dp)) if inner else 0.0
+        wp[i - lo] = dp / (2.0 * (dn + dp)) if inner else 0.0
+    uv = uf[4 * d :]
+    lv = lf[3 * d :]
+    for j in range(h):
+        a = wn[j]
+        b = wp[j]
+        # exp(-(wn log(u⁻¹ q₊) - wp log(q₋⁻¹ u))), a pure vector: qexp with e^0 = 1
+        ex = -(a * lv[3 * j + 3] - b * lv[3 * j])
+        ey = -(a * lv[3 * j + 4] - b * lv[3 * j + 1])
+        ez = -(a * lv[3 * j + 5] - b * lv[3 * j + 2])
+        r = math.sqrt(ex * ex + ey * ey + ez * ez)
+        sn, cs = sincos_fast(r)
+        r2 = r * r
+        # sin(r)/r by its series: exact to rounding for r < 1e-4 (next term r⁶/5040)
+        k = 1.0 - r2 / 6.0 + r2 * r2 / 120.0 if r < 1e-4 else sn / r
+        ex, ey, ez = k * ex, k * ey, k * ez
+        ux, uy, uz, uw = uv[4 * j], uv[4 * j + 1], uv[4 * j + 2], uv[4 * j + 3]
+        cb[4 * j] = T(uw * ex + ux * cs + uy * ez - uz * ey)
+        cb[4 * j + 1] = T(uw * ey - ux * ez + uy * cs + uz * ex)
+        cb[4 * j + 2] = T(uw * ez + ux * ey - uy * ex + uz * cs)
+        cb[4 * j + 3] = T(uw * cs - ux * ex - uy * ey - uz * ez)
+    if own:  # the ends of squad tracks, and tracks of other methods: the unit key
+        for i in range(lo, hi):
+            tr = track[i]
+            if not (codes[tr] == SQUAD and i != offsets[tr] and i != offsets[tr + 1] - 1):
+                for c in range(4):
+                    cf[4 * i + c] = kqf[4 * i + c]
+    return bad
+
+
+@batch
+def squad_keys(kf, times, offsets, track, codes, kqf, cf):
+    """Unit keys and squad control points (the keys themselves at the ends of a track
+    and on tracks of other methods) for :func:`sample_direct`, all given flat
+    (``(4 n,)``); returns the number of keys that are not rotations. One parallel pass
+    over chunks of keys."""
+    n = kf.shape[0] // 4
+    nc = (n + KEY_CHUNK - 1) // KEY_CHUNK
+    bad = 0
+    for c in prange(nc):
+        lo = c * KEY_CHUNK
+        bad += _squad_block(kf, times, offsets, track, codes, kqf, cf, lo, min(n, lo + KEY_CHUNK))
     return bad
 
 
@@ -344,16 +475,18 @@ def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
     return bad, outside
 
 
-# Tracks that need no precomputed data (slerp, nlerp and step tracks, no velocity) are
-# sampled straight from the keys: each sample's key pair goes through the element-wise
-# kernels' arithmetic (``slerp_fast`` / ``nlerp_fast``), so a sample equals the
-# element-wise ``slerp(keys[i], keys[i+1], u)`` bit for bit, a sample at a key time is
-# that key exactly, and the result agrees with the two-pass form (:func:`prepare`,
-# :func:`sample`, still used for squad and for velocities) to rounding. This skips the
-# passes over every key (normalised keys, angles and control points written, then read
-# back), which cost more than the sampling when keys are about as many as samples, and
-# the per-run call of the two-step form (one call per sample when each segment holds one
-# sample). Sorted sample times walk the keys (:func:`_locate`).
+# Tracks sampled without velocity go straight from the keys (:func:`sample_direct`):
+# each sample's key pair (for squad also its two control points) is copied out, and
+# the element-wise kernels' vectorised loops do the arithmetic (``_slerp_flat``,
+# ``_nlerp_flat``, ``_squad_flat``), so a sample equals the element-wise
+# ``slerp(keys[i], keys[i+1], u)`` (or ``squad`` with the control points) bit for bit, a
+# sample at a key time is that key exactly, and the result agrees with the two-pass form
+# (:func:`prepare`, :func:`sample`, still used for velocities and for slerp tracks with
+# many samples per key) to rounding. Slerp and nlerp need no pass over the keys first;
+# squad needs one, :func:`squad_keys`, for the unit keys and control points, in
+# vectorised loops. This skips the per-run call of the two-pass form (one call per
+# sample when each segment holds one sample). Sorted sample times walk the keys
+# (:func:`_walk`).
 
 
 # _locate compiled once for the four searches of _walk (inlined, each copy is compile time
@@ -405,10 +538,32 @@ def _walk(times, o, nk, xs, ks):
 
 
 @serial
-def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
-    """Samples ``j0:j1`` of track ``tr`` (slerp, nlerp or step): each sample located
-    (walking the keys when the times are sorted), its key pair copied out (held samples
-    take a valid dummy pair) with its fraction, then the element-wise kernel's
+def _pair_rows(src, ks, o, lo, hi, af, bf):
+    """Rows ``i`` and ``i + 1`` of ``src`` for each sample, flat into ``af`` and ``bf``,
+    with ``i = o + ks[j]`` clamped to ``[lo, hi]`` (held samples take the nearest pair).
+    The row index is unsigned: numba then adds no wraparound of negative indices (a
+    copy of this loop with the fractions: 9.3 against 11.1 ms for 10**6 samples on
+    10**6 keys, one thread, AMD EPYC)."""
+    for j in range(ks.shape[0]):
+        i = np.uint64(min(max(o + ks[j], lo), hi))
+        n = i + np.uint64(1)
+        a0, a1, a2, a3 = src[i, 0], src[i, 1], src[i, 2], src[i, 3]
+        b0, b1, b2, b3 = src[n, 0], src[n, 1], src[n, 2], src[n, 3]
+        af[4 * j] = a0
+        af[4 * j + 1] = a1
+        af[4 * j + 2] = a2
+        af[4 * j + 3] = a3
+        bf[4 * j] = b0
+        bf[4 * j + 1] = b1
+        bf[4 * j + 2] = b2
+        bf[4 * j + 3] = b3
+
+
+@serial
+def _direct_chunk(keys, ctrl, times, offsets, codes, at, out, tr, j0, j1):
+    """Samples ``j0:j1`` of track ``tr``: each sample located (walking the keys when
+    the times are sorted), its key pair (and for squad its control points) copied out
+    (held samples take a valid dummy pair) with its fraction, then the element-wise kernel's
     vectorised loop over all of them (a loop over gathered rows does not vectorise),
     then the held ones written. Returns (non-finite sample times, samples outside the
     keys, 1 if the vectorised loop left elements); with a non-finite sample time
@@ -449,6 +604,9 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
         us = np.empty(m, keys.dtype)
         af = np.empty(4 * m, keys.dtype)
         bf = np.empty(4 * m, keys.dtype)
+        sq = code == SQUAD
+        cf = np.empty(4 * m if sq else 0, keys.dtype)
+        df = np.empty(4 * m if sq else 0, keys.dtype)
         lo_i = o
         hi_i = o + nk - 2  # the last pair of this track
         # without branches: a held sample takes the nearest pair of its track and the
@@ -461,20 +619,15 @@ def _direct_chunk(keys, times, offsets, codes, at, out, tr, j0, j1):
             u = (xs[j] - times[i]) / (times[i + 1] - times[i])
             us[j] = 0.0 if held else u
             live += np.int64(not held)
-            a0, a1, a2, a3 = keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]
-            b0, b1, b2, b3 = keys[i + 1, 0], keys[i + 1, 1], keys[i + 1, 2], keys[i + 1, 3]
-            af[4 * j] = a0
-            af[4 * j + 1] = a1
-            af[4 * j + 2] = a2
-            af[4 * j + 3] = a3
-            bf[4 * j] = b0
-            bf[4 * j + 1] = b1
-            bf[4 * j + 2] = b2
-            bf[4 * j + 3] = b3
+        _pair_rows(keys, ks, o, lo_i, hi_i, af, bf)
+        if sq:
+            _pair_rows(ctrl, ks, o, lo_i, hi_i, cf, df)
         if live:
             fl = np.empty(m, np.int8)
             if code == SLERP:
                 c = _slerp_flat(af, bf, us, of, fl)
+            elif sq:
+                c = _squad_flat(af, bf, cf, df, us, of, fl)
             else:
                 c = _nlerp_flat(af, bf, us, of, fl)
             # the fractions are in [0, 1] and the keys near unit (checked first): the
@@ -513,9 +666,10 @@ def _bad_keys(keys, lo, hi):
 
 
 @batch
-def sample_direct(keys, times, offsets, codes, at, out):
-    """:func:`sample` of slerp, nlerp and step tracks from the raw keys (no
-    :func:`prepare`, no velocity). Returns (keys that are not rotations, non-finite
+def sample_direct(keys, ctrl, times, offsets, codes, at, out):
+    """:func:`sample` without velocity from the raw keys (no :func:`prepare`); squad
+    tracks take unit keys and control points from :func:`squad_keys` (``ctrl`` has no
+    rows when no track is squad). Returns (keys that are not rotations, non-finite
     sample times, samples outside their track's key range, keys too far from unit for
     the vectorised path). Nothing is sampled when the first or the last count is not
     zero: normalise the keys and call again."""
@@ -541,7 +695,7 @@ def sample_direct(keys, times, offsets, codes, at, out):
         tr = wi // per
         j0 = (wi - tr * per) * DIRECT_CHUNK
         b, x, r = _direct_chunk(
-            keys, times, offsets, codes, at, out, tr, j0, min(ns, j0 + DIRECT_CHUNK)
+            keys, ctrl, times, offsets, codes, at, out, tr, j0, min(ns, j0 + DIRECT_CHUNK)
         )
         bad += b
         outside += x
