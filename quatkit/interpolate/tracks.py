@@ -236,9 +236,9 @@ def sample_tracks(
         # no velocity, and squad or few samples per key: straight from the keys (no
         # passes over every key first but, for squad, one that makes the control points;
         # see _k.sample_direct)
-        # threaded only with two work items or more: chunks of samples (one track's) or
-        # of keys (the pass that checks every key)
-        parts = max(nt * -(-ns // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
+        # threaded only with two work items or more: runs of samples (of one track or
+        # several) or chunks of keys (the pass that checks every key)
+        parts = max(-(-(nt * ns) // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
         _leaves_first(dt)
         # read-only views whichever way the arrays came (as for prepare below): one
         # kernel specialisation serves them all

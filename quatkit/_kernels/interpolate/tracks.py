@@ -560,14 +560,12 @@ def _pair_rows(src, ks, o, lo, hi, af, bf):
 
 
 @serial
-def _direct_chunk(keys, ctrl, times, offsets, codes, at, out, tr, j0, j1):
-    """Samples ``j0:j1`` of track ``tr``: each sample located (walking the keys when
-    the times are sorted), its key pair (and for squad its control points) copied out
-    (held samples take a valid dummy pair) with its fraction, then the element-wise kernel's
-    vectorised loop over all of them (a loop over gathered rows does not vectorise),
-    then the held ones written. Returns (non-finite sample times, samples outside the
-    keys, 1 if the vectorised loop left elements); with a non-finite sample time
-    nothing is sampled."""
+def _direct_locate(keys, times, offsets, codes, at, tr, j0, j1, ki, hk, us):
+    """Samples ``j0:j1`` of track ``tr``: each located (walking the keys when the times
+    are sorted); ``ki`` the first key of its pair (held samples take the nearest pair
+    of the track, and the fraction 0), ``us`` its fraction, ``hk`` the key it holds or
+    -1. Returns (non-finite sample times, samples outside the keys); with a non-finite
+    sample time nothing is located."""
     o = offsets[tr]
     nk = offsets[tr + 1] - o
     row = 0 if at.shape[0] == 1 else tr
@@ -576,8 +574,6 @@ def _direct_chunk(keys, ctrl, times, offsets, codes, at, out, tr, j0, j1):
     final = times[o + nk - 1]
     m = j1 - j0
     xs = at[row, j0:j1]
-    ks = np.empty(m, np.int64)
-    of = out[tr].reshape(-1)[4 * j0 : 4 * j1]
     # the sample times are checked in loops that only count (they vectorise: 2.4 ->
     # 0.65 ms a million, one thread, AMD EPYC) and then used where they are
     bad = 0
@@ -587,62 +583,123 @@ def _direct_chunk(keys, ctrl, times, offsets, codes, at, out, tr, j0, j1):
         bad += np.int64(not (x - x == 0.0))
         outside += np.int64((x < first) | (x > final))
     if bad:  # the caller refuses the sample times: nothing to sample
-        return bad, outside, 0
+        return bad, outside
     down = 0
     for j in range(1, m):
         down += np.int64(xs[j] < xs[j - 1])
     if down == 0:
-        _walk(times, o, nk, xs, ks)
+        _walk(times, o, nk, xs, hk)
     else:
         k = -1
         for j in range(m):
             k = _locate(times, o, nk, xs[j], k)
-            ks[j] = k
-    live = 0
-    redo = 0
-    if code != STEP and nk >= 2:  # (a one-key track holds its key everywhere)
-        us = np.empty(m, keys.dtype)
-        af = np.empty(4 * m, keys.dtype)
-        bf = np.empty(4 * m, keys.dtype)
-        sq = code == SQUAD
-        cf = np.empty(4 * m if sq else 0, keys.dtype)
-        df = np.empty(4 * m if sq else 0, keys.dtype)
-        lo_i = o
-        hi_i = o + nk - 2  # the last pair of this track
-        # without branches: a held sample takes the nearest pair of its track and the
-        # fraction 0 (its row is written below); the division of such a pair may be
-        # 0 / 0, and is not used (8.6 -> 7.4 ms a million, one thread, AMD EPYC)
+            hk[j] = k
+    if code == STEP or nk < 2:  # (a one-key track holds its key everywhere)
         for j in range(m):
-            k = ks[j]
-            i = min(max(o + k, lo_i), hi_i)
-            held = (k < 0) | (k == nk - 1)
-            u = (xs[j] - times[i]) / (times[i + 1] - times[i])
-            us[j] = 0.0 if held else u
-            live += np.int64(not held)
-        _pair_rows(keys, ks, o, lo_i, hi_i, af, bf)
-        if sq:
-            _pair_rows(ctrl, ks, o, lo_i, hi_i, cf, df)
+            hk[j] = o + max(hk[j], 0)
+            ki[j] = 0
+            us[j] = 0.0
+        return bad, outside
+    lo_i = o
+    hi_i = o + nk - 2  # the last pair of this track
+    # without branches: a held sample takes the nearest pair of its track and the
+    # fraction 0 (its row is written by the caller); the division of such a pair may be
+    # 0 / 0, and is not used (8.6 -> 7.4 ms a million, one thread, AMD EPYC)
+    for j in range(m):
+        k = hk[j]
+        i = min(max(o + k, lo_i), hi_i)
+        held = (k < 0) | (k == nk - 1)
+        u = (xs[j] - times[i]) / (times[i + 1] - times[i])
+        us[j] = 0.0 if held else u
+        ki[j] = i
+        hk[j] = o + max(k, 0) if held else -1
+    return bad, outside
+
+
+@serial
+def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
+    """Samples ``s0:s1`` of the ``(T, S)`` grid, flat (one work item may hold the end of
+    one track and the start of the next, or many short tracks): each track's part
+    located (:func:`_direct_locate`), then for each run of parts of one method its key
+    pairs (and for squad its control points) copied out and the element-wise kernel's
+    vectorised loop over all of them (a loop over gathered rows does not vectorise),
+    then the held samples written. Returns (non-finite sample times, samples outside
+    the keys, 1 if a vectorised loop left elements)."""
+    ns = at.shape[1]
+    m = s1 - s0
+    dt = keys.dtype
+    ki = np.empty(m, np.int64)
+    hk = np.empty(m, np.int64)
+    us = np.empty(m, dt)
+    bad = 0
+    outside = 0
+    p = s0
+    while p < s1:
+        tr = p // ns
+        e = min(s1, (tr + 1) * ns)
+        j0 = p - tr * ns
+        a = p - s0
+        b = e - s0
+        bt, ot = _direct_locate(
+            keys, times, offsets, codes, at, tr, j0, j0 + (e - p), ki[a:b], hk[a:b], us[a:b]
+        )
+        bad += bt
+        outside += ot
+        p = e
+    if bad:
+        return bad, outside, 0
+    of = out.reshape(-1)[4 * s0 : 4 * s1]
+    af = np.empty(4 * m, dt)
+    bf = np.empty(4 * m, dt)
+    sq = ctrl.shape[0] > 0
+    cf = np.empty(4 * m if sq else 0, dt)
+    df = np.empty(4 * m if sq else 0, dt)
+    fl = np.empty(m, np.int8)
+    last = keys.shape[0] - 2
+    redo = 0
+    held = 0
+    p = s0
+    while p < s1:  # runs of consecutive tracks of one method
+        tr = p // ns
+        code = codes[tr] if offsets[tr + 1] - offsets[tr] >= 2 else STEP
+        e = min(s1, (tr + 1) * ns)
+        while e < s1:
+            nx = e // ns
+            c = codes[nx] if offsets[nx + 1] - offsets[nx] >= 2 else STEP
+            if c != code:
+                break
+            e = min(s1, (nx + 1) * ns)
+        a = p - s0
+        b = e - s0
+        live = 0
+        for j in range(a, b):
+            live += np.int64(hk[j] < 0)
+        held += (b - a) - live
         if live:
-            fl = np.empty(m, np.int8)
+            _pair_rows(keys, ki[a:b], 0, 0, last, af[4 * a : 4 * b], bf[4 * a : 4 * b])
             if code == SLERP:
-                c = _slerp_flat(af, bf, us, of, fl)
-            elif sq:
-                c = _squad_flat(af, bf, cf, df, us, of, fl)
+                c = _slerp_flat(af[4 * a : 4 * b], bf[4 * a : 4 * b], us[a:b],
+                                of[4 * a : 4 * b], fl[a:b])  # fmt: skip
+            elif code == SQUAD:
+                _pair_rows(ctrl, ki[a:b], 0, 0, last, cf[4 * a : 4 * b], df[4 * a : 4 * b])
+                c = _squad_flat(af[4 * a : 4 * b], bf[4 * a : 4 * b], cf[4 * a : 4 * b],
+                                df[4 * a : 4 * b], us[a:b], of[4 * a : 4 * b], fl[a:b])  # fmt: skip
             else:
-                c = _nlerp_flat(af, bf, us, of, fl)
+                c = _nlerp_flat(af[4 * a : 4 * b], bf[4 * a : 4 * b], us[a:b],
+                                of[4 * a : 4 * b], fl[a:b])  # fmt: skip
             # the fractions are in [0, 1] and the keys near unit (checked first): the
             # fast path covers every element; if it ever did not, the caller normalises
             # the keys and samples again
-            redo = 1 if c >= REDO else 0
-    if live < m:
+            redo |= 1 if c >= REDO else 0
+        p = e
+    if held:
         for j in range(m):
-            k = ks[j]
-            if k < 0 or k == nk - 1 or code == STEP:
-                a, _ = _unit_row(keys, o + max(k, 0))
-                of[4 * j] = a[0]
-                of[4 * j + 1] = a[1]
-                of[4 * j + 2] = a[2]
-                of[4 * j + 3] = a[3]
+            if hk[j] >= 0:
+                r, _ = _unit_row(keys, hk[j])
+                of[4 * j] = r[0]
+                of[4 * j + 1] = r[1]
+                of[4 * j + 2] = r[2]
+                of[4 * j + 3] = r[3]
     return bad, outside, redo
 
 
@@ -683,19 +740,16 @@ def sample_direct(keys, ctrl, times, offsets, codes, at, out):
         badk += b
         far += f
     nt = offsets.shape[0] - 1
-    ns = at.shape[1]
-    per = (ns + DIRECT_CHUNK - 1) // DIRECT_CHUNK
+    total = nt * at.shape[1]
     bad = 0
     outside = 0
     redo = 0
     if badk or far:
         return badk, bad, outside, far
-    for w in prange(nt * per):
-        wi = np.int64(w)  # the parallel prange index is unsigned
-        tr = wi // per
-        j0 = (wi - tr * per) * DIRECT_CHUNK
-        b, x, r = _direct_chunk(
-            keys, ctrl, times, offsets, codes, at, out, tr, j0, min(ns, j0 + DIRECT_CHUNK)
+    for w in prange((total + DIRECT_CHUNK - 1) // DIRECT_CHUNK):
+        s0 = np.int64(w) * DIRECT_CHUNK  # the parallel prange index is unsigned
+        b, x, r = _direct_item(
+            keys, ctrl, times, offsets, codes, at, out, s0, min(total, s0 + DIRECT_CHUNK)
         )
         bad += b
         outside += x
