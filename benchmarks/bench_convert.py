@@ -9,7 +9,8 @@ and the multiple is the median of the rounds' own multiples: on a shared host th
 of the machine changes within seconds, and each op is then measured against the
 bandwidth of the same moments. Then ``sample_tracks`` (slerp and squad, sorted sample
 times) against element-wise ``slerp`` / ``squad`` on the same number of samples: one long
-track (as many keys as samples) and many short ones.
+track (as many keys as samples, and for squad also ten samples a key) and many short
+ones.
 
 Run: ``python benchmarks/bench_convert.py [--quick] [--n N]``.
 """
@@ -104,35 +105,65 @@ def tracks_rows(n: int, rounds: int, sample) -> None:
     times = np.sort(rng.uniform(0, 1, n))
     times[0], times[-1] = 0.0, 1.0
     at = np.sort(rng.uniform(0, 1, n))
+    at10 = np.sort(rng.uniform(0, 1, 10 * n))  # issue 13's squad case: 10 samples a key
     q0, q1, t = data.slerp_args(n)
     s0, s1 = data.quats(n, salt=2), data.quats(n, salt=3)
+    w = [data.quats(10 * n, salt=s) for s in (4, 5, 6, 7)]
+    t10 = rng.uniform(0, 1, 10 * n)
     short_t = n // 100
     kk = keys[: short_t * 10].reshape(short_t, 10, 4)
     tt = np.tile(np.linspace(0, 1, 10), (short_t, 1))
     aa = np.sort(rng.uniform(0, 1, 100))
-    fns = {
-        "element-wise slerp": lambda: qk.slerp(q0, q1, t),
-        "slerp, 1 track": lambda: qk.sample_tracks(keys[None], times[None], at),
-        f"slerp, {short_t} tracks x 10 keys": lambda: qk.sample_tracks(kk, tt, aa),
-        "element-wise squad": lambda: qk.squad(q0, q1, s0, s1, t),
-        "squad, 1 track": lambda: qk.sample_tracks(keys[None], times[None], at, method="squad"),
-        f"squad, {short_t} tracks x 10 keys": lambda: qk.sample_tracks(kk, tt, aa, method="squad"),
+    # (function, the element-wise row it is compared with, samples); every row reads
+    # its keys and times and writes its samples (each with its time read)
+    one = n * (4 + 1) * 8
+    rows = {
+        "element-wise slerp": (lambda: qk.slerp(q0, q1, t), None, n, one),
+        "slerp, 1 track": (
+            lambda: qk.sample_tracks(keys[None], times[None], at), "element-wise slerp", n, one
+        ),
+        f"slerp, {short_t} tracks x 10 keys": (
+            lambda: qk.sample_tracks(kk, tt, aa), "element-wise slerp", n, one
+        ),
+        "element-wise squad": (lambda: qk.squad(q0, q1, s0, s1, t), None, n, one),
+        "squad, 1 track": (
+            lambda: qk.sample_tracks(keys[None], times[None], at, method="squad"),
+            "element-wise squad",
+            n,
+            one,
+        ),
+        f"squad, {short_t} tracks x 10 keys": (
+            lambda: qk.sample_tracks(kk, tt, aa, method="squad"),
+            "element-wise squad",
+            n,
+            one,
+        ),
+        f"element-wise squad, {10 * n}": (lambda: qk.squad(*w, t10), None, 10 * n, 0),
+        f"squad, 1 track, {10 * n} samples": (
+            lambda: qk.sample_tracks(keys[None], times[None], at10, method="squad"),
+            f"element-wise squad, {10 * n}",
+            10 * n,
+            n * (4 + 1) * 8 + 10 * n * (4 + 1) * 8,
+        ),
     }
-    ts, bws = interleaved(fns, rounds, sample)
-    med = {k: statistics.median(v) for k, v in ts.items()}
-    moved = n * (4 + 1 + 4) * 8  # keys + times read, samples written
-    bound = moved / statistics.median(bws)
+    ts, bws = interleaved({k: v[0] for k, v in rows.items()}, rounds, sample)
     print(
-        f"\nkeyframe sampling, {n} sorted samples, float64 "
-        "(target: ≤ 1.5x element-wise, ≤ 5x bound)"
+        f"\nkeyframe sampling of sorted times, float64, {n} keys in all (target: ≤ 1.5x "
+        "element-wise on as many samples, ≤ 5x bound; bound = keys and times read, "
+        "samples written, / bandwidth)"
     )
-    for k, v in med.items():
-        ref = "element-wise squad" if "squad" in k else "element-wise slerp"
+    for k, (_, ref, ns, moved) in rows.items():
+        v = statistics.median(ts[k])
+        if ref is None:
+            print(f"{k:<36}{v * 1e3:>9.2f} ms  ({ns} samples)")
+            continue
         # per round against the element-wise kernel and the bandwidth of that round
         rel = statistics.median(a / b for a, b in zip(ts[k], ts[ref]))
         mult = statistics.median(a * b / moved for a, b in zip(ts[k], bws))
-        print(f"{k:<32}{v * 1e3:>9.2f} ms  ÷ element-wise {rel:5.2f}  x bound {mult:6.2f}")
-    print(f"(bound {bound * 1e3:.3f} ms)")
+        print(
+            f"{k:<36}{v * 1e3:>9.2f} ms  ÷ element-wise {rel:5.2f}  x bound {mult:6.2f}"
+            f"  (bound {moved / statistics.median(bws) * 1e3:.2f} ms)"
+        )
 
 
 def main(argv=None) -> int:

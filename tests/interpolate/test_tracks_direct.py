@@ -1,6 +1,7 @@
-"""sample_tracks without squad and velocity goes straight from the keys: each sample is
-the element-wise slerp/nlerp of its key pair, bit for bit, sorted or not, across sample
-chunks, and bad keys are still reported."""
+"""sample_tracks without velocity goes straight from the keys: each sample is the
+element-wise slerp/nlerp (squad: with the control points) of its key pair, bit for bit,
+sorted or not, across sample chunks and across tracks that share a work item, and bad
+keys are still reported."""
 
 import numpy as np
 import pytest
@@ -78,3 +79,25 @@ def test_the_sorted_walk_places_every_sample_in_its_segment(n_samples):
         u = (at[inside] - tt[i]) / (tt[i + 1] - tt[i])
         np.testing.assert_array_equal(q[tr, inside], qk.slerp(keys[tr, i], keys[tr, i + 1], u))
         np.testing.assert_array_equal(q[tr, ~inside], keys[tr, np.clip(k[~inside], 0, len(tt) - 1)])
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("shared", [True, False])
+def test_many_short_tracks_in_one_call_equal_each_track_alone(dtype, shared):
+    """A work item runs over the flat (track, sample) grid: many short tracks of mixed
+    methods (one-key and step tracks among them) share one, and a track can straddle
+    two. Each track's samples equal that track sampled on its own, bit for bit."""
+    rng = np.random.default_rng(8)
+    nt, ns = 700, 7  # 4900 samples: items of 2048 hold about 290 tracks, split some
+    counts = rng.integers(1, 6, nt)
+    keys = [qk.random(k, rng=rng, dtype=dtype) for k in counts]
+    times = [np.cumsum(rng.uniform(0.05, 1.0, k)) for k in counts]
+    methods = [("slerp", "nlerp", "squad", "step")[i] for i in rng.integers(0, 4, nt)]
+    at = rng.uniform(-0.5, 5.0, ns if shared else (nt, ns))
+    at[..., ::2] = np.sort(at[..., ::2])  # (sorted and unsorted times alike)
+    q = qk.sample_tracks(keys, times, at, method=methods)
+    assert q.shape == (nt, ns, 4) and q.dtype == dtype
+    for tr in range(0, nt, 7):
+        a = at if shared else at[tr]
+        alone = qk.sample_tracks([keys[tr]], [times[tr]], a, method=methods[tr])[0]
+        np.testing.assert_array_equal(q[tr], alone)
