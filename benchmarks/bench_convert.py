@@ -114,9 +114,10 @@ def tracks_rows(n: int, rounds: int, sample) -> None:
     kk = keys[: short_t * 10].reshape(short_t, 10, 4)
     tt = np.tile(np.linspace(0, 1, 10), (short_t, 1))
     aa = np.sort(rng.uniform(0, 1, 100))
-    # (function, the element-wise row it is compared with, samples); every row reads
-    # its keys and times and writes its samples (each with its time read)
-    one = n * (4 + 1) * 8
+    # (function, the element-wise row it is compared with, samples, bytes moved): every
+    # row reads its keys and key times, and reads a time and writes a quaternion for
+    # each sample
+    one = n * (4 + 1) * 8 + n * (1 + 4) * 8
     rows = {
         "element-wise slerp": (lambda: qk.slerp(q0, q1, t), None, n, one),
         "slerp, 1 track": (

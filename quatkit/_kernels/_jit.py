@@ -29,7 +29,7 @@ import numba
 
 __all__ = [
     "CACHE", "PARALLEL_THRESHOLD", "STREAM_BYTES", "scalar", "inline", "called", "batch",
-    "serial",
+    "serial", "clone",
     "BatchKernel", "FlatTwin", "flat_twin",
 ]  # fmt: skip
 
@@ -127,6 +127,21 @@ def _renamed(fn, suffix: str):
     clone.__doc__ = fn.__doc__
     clone.__module__ = fn.__module__
     return clone
+
+
+def clone(fn, suffix: str, **names):
+    """A copy of the Python function ``fn`` (or a dispatcher's) named ``<qualname>__<suffix>``
+    in which the given global names have other values. A module-level flag set to a
+    constant this way prunes the branches it guards before numba types them, so the
+    functions they call are not compiled for the copy."""
+    fn = getattr(fn, "py_func", fn)
+    env = dict(fn.__globals__)
+    env.update(names)
+    copy = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = f"{fn.__qualname__}__{suffix}"
+    copy.__doc__ = fn.__doc__
+    copy.__module__ = fn.__module__
+    return copy
 
 
 def scalar(fn):

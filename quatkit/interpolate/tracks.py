@@ -239,7 +239,7 @@ def sample_tracks(
         # threaded only with two work items or more: runs of samples (of one track or
         # several) or chunks of keys (the pass that checks every key)
         parts = max(-(-(nt * ns) // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
-        _leaves_first(dt)
+        _leaves_first(dt, squad)
         # read-only views whichever way the arrays came (as for prepare below): one
         # kernel specialisation serves them all
         t = readonly(t)
@@ -255,16 +255,15 @@ def sample_tracks(
                 _raise_bad_keys(k, off)
             src = readonly(src)
         ctrl = readonly(ctrl)
+        kernel = _k.sample_direct_squad if squad else _k.sample_direct
         badk, bad, outside, redo = run(
-            _k.sample_direct, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY,
-            parts=parts,
-        )  # fmt: skip
+            kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
+        )
         if redo and not badk and not bad and not squad:  # keys far from unit: normalise
             src = readonly(_near_unit_keys(k))
             badk, bad, outside, redo = run(
-                _k.sample_direct, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY,
-                parts=parts,
-            )  # fmt: skip
+                kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
+            )
         if redo and not badk and not bad:  # unit keys, fractions in [0, 1]: an overflow
             _raise_span(t, off)
         if badk:
@@ -314,14 +313,16 @@ def sample_tracks(
 _LEAVES_DONE: set = set()
 
 
-def _leaves_first(dt: np.dtype) -> None:
-    """Compile (or load) the direct sampler's two vectorised loops on their own before
-    the sampler, once per dtype and process. Compiled inside the sampler's own compile,
-    as a callee, ``_slerp_flat`` took 2.5-2.6 s; on its own 1.0-1.3 s, and the whole
-    cold first call went from 5.2-6.1 to 3.8-4.7 s (Intel Xeon VM; numba deep-copies
-    each inline helper's IR per call site, about 3x slower inside the larger
-    compile). With a warm cache this is two cache loads."""
-    if dt in _LEAVES_DONE:
+def _leaves_first(dt: np.dtype, squad: bool) -> None:
+    """Compile (or load) the direct sampler's vectorised loops on their own before the
+    sampler, once per dtype and process (squad's only for a call with squad tracks).
+    Compiled inside the sampler's own compile, as a callee, ``_slerp_flat`` took
+    2.5-2.6 s; on its own 1.0-1.3 s, and the whole cold first call went from 5.2-6.1 to
+    3.8-4.7 s (Intel Xeon VM; numba deep-copies each inline helper's IR per call site,
+    about 3x slower inside the larger compile). With a warm cache these are cache
+    loads."""
+    key = (dt, squad)
+    if key in _LEAVES_DONE:
         return
     from numba import types
 
@@ -331,8 +332,9 @@ def _leaves_first(dt: np.dtype) -> None:
     sig = (arr, arr, arr, arr, types.Array(types.int8, 1, "C"))
     _ke._slerp_flat.compile(sig)
     _ke._nlerp_flat.compile(sig)
-    _ke._squad_flat.compile(sig[:2] + sig[:2] + sig[2:])
-    _LEAVES_DONE.add(dt)
+    if squad:
+        _ke._squad_flat.compile(sig[:2] + sig[:2] + sig[2:])
+    _LEAVES_DONE.add(key)
 
 
 def _near_unit_keys(k: np.ndarray) -> np.ndarray:

@@ -179,7 +179,8 @@ def test_non_unit_keys_are_normalised(low, high):
 
 
 @pytest.mark.parametrize(
-    ("name", "velocity"), [("sample_direct", None), ("squad_keys", None), ("sample", "world")]
+    ("name", "velocity"),
+    [("sample_direct_squad", None), ("squad_keys", None), ("sample", "world")],
 )
 def test_one_batched_kernel_call(monkeypatch, name, velocity):
     calls = []

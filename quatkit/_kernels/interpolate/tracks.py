@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._jit import batch, called, inline, scalar, serial
+from .._jit import batch, called, clone, inline, scalar, serial
 from .._layout import put4, row4
 from .._mathfn import atan2_fast, sincos_fast
 from ._deriv import nlerp_d, rates, slerp_d
@@ -616,6 +616,12 @@ def _direct_locate(keys, times, offsets, codes, at, tr, j0, j1, ki, hk, us):
     return bad, outside
 
 
+# Calls without squad tracks take copies of the direct sampler without its squad branch
+# (:func:`quatkit._kernels._jit.clone`): their first call then compiles neither
+# ``_squad_flat`` nor the control-point copy.
+_WITH_SQUAD = True
+
+
 @serial
 def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
     """Samples ``s0:s1`` of the ``(T, S)`` grid, flat (one work item may hold the end of
@@ -676,17 +682,19 @@ def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
             live += np.int64(hk[j] < 0)
         held += (b - a) - live
         if live:
-            _pair_rows(keys, ki[a:b], 0, 0, last, af[4 * a : 4 * b], bf[4 * a : 4 * b])
+            ra, rb, ro = af[4 * a : 4 * b], bf[4 * a : 4 * b], of[4 * a : 4 * b]
+            ru, rf = us[a:b], fl[a:b]
+            _pair_rows(keys, ki[a:b], 0, 0, last, ra, rb)
             if code == SLERP:
-                c = _slerp_flat(af[4 * a : 4 * b], bf[4 * a : 4 * b], us[a:b],
-                                of[4 * a : 4 * b], fl[a:b])  # fmt: skip
+                c = _slerp_flat(ra, rb, ru, ro, rf)
             elif code == SQUAD:
-                _pair_rows(ctrl, ki[a:b], 0, 0, last, cf[4 * a : 4 * b], df[4 * a : 4 * b])
-                c = _squad_flat(af[4 * a : 4 * b], bf[4 * a : 4 * b], cf[4 * a : 4 * b],
-                                df[4 * a : 4 * b], us[a:b], of[4 * a : 4 * b], fl[a:b])  # fmt: skip
+                c = 0
+                if _WITH_SQUAD:  # (False in the copy for calls without squad tracks)
+                    rc, rd = cf[4 * a : 4 * b], df[4 * a : 4 * b]
+                    _pair_rows(ctrl, ki[a:b], 0, 0, last, rc, rd)
+                    c = _squad_flat(ra, rb, rc, rd, ru, ro, rf)
             else:
-                c = _nlerp_flat(af[4 * a : 4 * b], bf[4 * a : 4 * b], us[a:b],
-                                of[4 * a : 4 * b], fl[a:b])  # fmt: skip
+                c = _nlerp_flat(ra, rb, ru, ro, rf)
             # the fractions are in [0, 1] and the keys near unit (checked first): the
             # fast path covers every element; if it ever did not, the caller normalises
             # the keys and samples again
@@ -722,8 +730,7 @@ def _bad_keys(keys, lo, hi):
     return bad, far
 
 
-@batch
-def sample_direct(keys, ctrl, times, offsets, codes, at, out):
+def _sample_direct(keys, ctrl, times, offsets, codes, at, out):
     """:func:`sample` without velocity from the raw keys (no :func:`prepare`); squad
     tracks take unit keys and control points from :func:`squad_keys` (``ctrl`` has no
     rows when no track is squad). Returns (keys that are not rotations, non-finite
@@ -755,3 +762,9 @@ def sample_direct(keys, ctrl, times, offsets, codes, at, out):
         outside += x
         redo += r
     return badk, bad, outside, redo
+
+
+sample_direct_squad = batch(_sample_direct)
+# without the squad branch: slerp, nlerp and step tracks only
+_direct_item_plain = serial(clone(_direct_item, "plain", _WITH_SQUAD=False))
+sample_direct = batch(clone(_sample_direct, "plain", _direct_item=_direct_item_plain))
