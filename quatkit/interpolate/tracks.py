@@ -151,6 +151,12 @@ def _sample_times(at, nt: int) -> np.ndarray:
 # 0.21 at 1 sample per key, 0.62 at 2, 0.90 at 4, 0.98 at 8, 1.16 at 16, 1.40 at 100.
 # Both forms do the same arithmetic per element on any CPU, so the crossover moves little.
 DIRECT_SPAN = 8
+# The same for calls with squad tracks, whose direct form makes the control points in
+# one vectorised pass and then costs three slerps a sample, against the two-pass form's
+# one slerp and two reused angles. One track, 1e6 sorted samples, AMD EPYC (Zen 4),
+# two-pass / direct ms: 90 / 43 at 4 samples per key, 61 / 46 at 10, 41 / 39 at 20,
+# 30 / 37 at 40, 22 / 40 at 100.
+SQUAD_SPAN = 16
 
 
 def sample_tracks(
@@ -232,10 +238,10 @@ def sample_tracks(
     _check_times(t, off)
     n = k.shape[0]
     squad = bool((codes == _k.SQUAD).any())
-    if not velocity and ns and (squad or n * DIRECT_SPAN >= nt * ns):
-        # no velocity, and squad or few samples per key: straight from the keys (no
-        # passes over every key first but, for squad, one that makes the control points;
-        # see _k.sample_direct)
+    if not velocity and ns and n * (SQUAD_SPAN if squad else DIRECT_SPAN) >= nt * ns:
+        # no velocity, few samples per key: straight from the keys (no passes over every
+        # key first but, for squad, one that makes the control points; see
+        # _k.sample_direct)
         # threaded only with two work items or more: runs of samples (of one track or
         # several) or chunks of keys (the pass that checks every key)
         parts = max(-(-(nt * ns) // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))

@@ -325,7 +325,9 @@ def test_a_far_key_elsewhere_leaves_unit_keys_bit_for_bit(method):
     same_rotation(q[1], k1 / np.linalg.norm(k1, axis=1, keepdims=True), 1e-15)
 
 
-def test_key_times_whose_difference_overflows_are_named():
-    keys = qk.random(2, rng=3)
+@pytest.mark.parametrize("method", ["slerp", "nlerp", "squad"])
+def test_key_times_whose_difference_overflows_are_named(method):
+    keys = qk.random(3, rng=3)
+    times = np.array([[-1e308, 1e308, 1.5e308]])
     with pytest.raises(ValueError, match=r"`times` of track 0: keys 0 and 1 .* overflows"):
-        qk.sample_tracks(keys[None], np.array([[-1e308, 1e308]]), np.array([9e307]))
+        qk.sample_tracks(keys[None], times, np.array([9e307, -1e307]), method=method)

@@ -1,7 +1,8 @@
-"""sample_tracks without velocity goes straight from the keys: each sample is the
-element-wise slerp/nlerp (squad: with the control points) of its key pair, bit for bit,
-sorted or not, across sample chunks and across tracks that share a work item, and bad
-keys are still reported."""
+"""sample_tracks without velocity and with few samples per key goes straight from the
+keys: each sample is the element-wise slerp/nlerp of its key pair, bit for bit, sorted or
+not, across sample chunks and across tracks that share a work item (squad: the
+element-wise squad of its unit keys and control points), and bad keys are still
+reported."""
 
 import numpy as np
 import pytest
@@ -86,7 +87,8 @@ def test_the_sorted_walk_places_every_sample_in_its_segment(n_samples):
 def test_many_short_tracks_in_one_call_equal_each_track_alone(dtype, shared):
     """A work item runs over the flat (track, sample) grid: many short tracks of mixed
     methods (one-key and step tracks among them) share one, and a track can straddle
-    two. Each track's samples equal that track sampled on its own, bit for bit."""
+    two. Each track's samples equal that track sampled on its own, bit for bit (keys
+    unit to rounding: a call with a squad track normalises every key first)."""
     rng = np.random.default_rng(8)
     nt, ns = 700, 7  # 4900 samples: items of 2048 hold about 290 tracks, split some
     counts = rng.integers(1, 6, nt)

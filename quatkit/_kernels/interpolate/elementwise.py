@@ -43,9 +43,9 @@ def chunks(n):
 # What the flat kernels return: the count of bad elements, plus REDO for each chunk in
 # which the fast path left elements to the exact one (inputs far from unit, t outside
 # [0, 1]: rare), flagged in ``flags`` (one int8 per element). The caller then runs
-# :func:`slerp_redo` / :func:`nlerp_redo` with the same arguments: the exact path is
-# compiled only by a process that meets such input (it is half of slerp's first-call
-# compile time).
+# :func:`slerp_redo` / :func:`nlerp_redo` / :func:`squad_redo` with the same arguments:
+# the exact path is compiled only by a process that meets such input (it is half of
+# slerp's first-call compile time).
 REDO = 1 << 40
 
 

@@ -28,7 +28,6 @@ from ._slerp import (
     unit_tol,
 )
 from .elementwise import (
-    REDO,
     _nlerp_flat,
     _slerp_flat,
     _squad_flat,
@@ -475,18 +474,20 @@ def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
     return bad, outside
 
 
-# Tracks sampled without velocity go straight from the keys (:func:`sample_direct`):
-# each sample's key pair (for squad also its two control points) is copied out, and
-# the element-wise kernels' vectorised loops do the arithmetic (``_slerp_flat``,
-# ``_nlerp_flat``, ``_squad_flat``), so a sample equals the element-wise
-# ``slerp(keys[i], keys[i+1], u)`` (or ``squad`` with the control points) bit for bit, a
-# sample at a key time is that key exactly, and the result agrees with the two-pass form
-# (:func:`prepare`, :func:`sample`, still used for velocities and for slerp tracks with
-# many samples per key) to rounding. Slerp and nlerp need no pass over the keys first;
-# squad needs one, :func:`squad_keys`, for the unit keys and control points, in
-# vectorised loops. This skips the per-run call of the two-pass form (one call per
-# sample when each segment holds one sample). Sorted sample times walk the keys
-# (:func:`_walk`).
+# Tracks sampled without velocity and with few samples per key go straight from the
+# keys (:func:`sample_direct`): each sample's key pair (for squad also its two control
+# points) is copied out, and the element-wise kernels' vectorised loops do the
+# arithmetic (``_slerp_flat``, ``_nlerp_flat``, ``_squad_flat``). So a sample equals the
+# element-wise ``slerp(keys[i], keys[i+1], u)`` bit for bit (for keys unit to rounding;
+# others are normalised first), a squad sample equals ``squad`` of its unit keys and
+# control points (which agree with :func:`quatkit.interpolate.squad_controls` to 1 ulp:
+# polynomial atan2 and sin/cos), a sample at a key time is that key exactly, and the
+# result agrees with the two-pass form (:func:`prepare`, :func:`sample`, used for
+# velocities and for many samples per key) to rounding. Slerp, nlerp and step need no
+# pass over the keys first; squad needs one, :func:`squad_keys`, for the unit keys and
+# control points, in vectorised loops. This skips the per-run call of the two-pass form
+# (one call per sample when each segment holds one sample). Sorted sample times walk the
+# keys (:func:`_walk`).
 
 
 # _locate compiled once for the four searches of _walk (inlined, each copy is compile time
@@ -697,8 +698,10 @@ def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
                 c = _nlerp_flat(ra, rb, ru, ro, rf)
             # the fractions are in [0, 1] and the keys near unit (checked first): the
             # fast path covers every element; if it ever did not, the caller normalises
-            # the keys and samples again
-            redo |= 1 if c >= REDO else 0
+            # the keys and samples again. (The keys and sample times are checked, so an
+            # element counted bad has a non-finite fraction: a key span that overflows,
+            # which nlerp's fast path takes as any other fraction.)
+            redo |= 1 if c != 0 else 0
         p = e
     if held:
         for j in range(m):
