@@ -182,7 +182,9 @@ def sample_tracks(
         Sample times, shared by all tracks or one row per track (any order).
     method : {'slerp', 'squad', 'nlerp', 'step'} or sequence of T of them
         Interpolation between keys, for all tracks or per track. ``'step'`` holds each key
-        until the next. ``'squad'`` uses :func:`squad_controls` with the track's key times.
+        until the next. ``'squad'`` uses the control points of :func:`squad_controls`
+        with the track's key times (made with polynomial arc tangent, sine and cosine,
+        they agree with it to 1 ulp).
     extrapolate : {'clamp', 'error'}
         Sample times outside a track's keys hold the first/last key (as glTF does), or
         are refused.
