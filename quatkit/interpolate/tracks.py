@@ -130,6 +130,12 @@ def _check_times(t: np.ndarray, off: np.ndarray) -> None:
     if (counts == 0).any():
         raise ValueError(f"Track {int(np.argmax(counts == 0))} has no keys; every track needs one.")
     check_increasing(t, "times", off)
+    # consecutive key times whose difference overflows (|t| beyond half the float64
+    # range) leave no fraction to interpolate with: refused here, before any sampler
+    # divides by an infinite span. Each track increases, so its ends bound it: O(T).
+    ends = np.abs(np.concatenate((t[off[:-1]], t[off[1:] - 1])))
+    if ends.max() > 8.98846567431158e307:
+        _raise_span(t, off, strict=False)
 
 
 def _sample_times(at, nt: int) -> np.ndarray:
@@ -356,15 +362,18 @@ def _near_unit_keys(k: np.ndarray) -> np.ndarray:
     return out
 
 
-def _raise_span(t: np.ndarray, off: np.ndarray) -> None:
-    """Why a sampler found a fraction outside [0, 1] for unit keys: two consecutive key
-    times whose difference overflows."""
+def _raise_span(t: np.ndarray, off: np.ndarray, strict: bool = True) -> None:
+    """Two consecutive key times whose difference overflows, named: why a sampler found
+    a fraction outside [0, 1] for unit keys (``strict``: there must be such a pair), or
+    the check of the key times (returns when there is none)."""
     with np.errstate(over="ignore", invalid="ignore"):
         d = np.diff(t)
     inner = np.ones(d.shape, bool)
     inner[off[1:-1] - 1] = False  # from one track's last key to the next track's first
     bad = inner & ~np.isfinite(d)
     if not bad.any():
+        if not strict:
+            return
         raise RuntimeError("sample_tracks: unit keys left samples to the exact path")
     i = int(np.argmax(bad))
     tr = int(_track_of(off, i))

@@ -325,9 +325,16 @@ def test_a_far_key_elsewhere_leaves_unit_keys_bit_for_bit(method):
     same_rotation(q[1], k1 / np.linalg.norm(k1, axis=1, keepdims=True), 1e-15)
 
 
-@pytest.mark.parametrize("method", ["slerp", "nlerp", "squad"])
-def test_key_times_whose_difference_overflows_are_named(method):
+@pytest.mark.parametrize("method", ["slerp", "nlerp", "squad", "step"])
+@pytest.mark.parametrize("velocity", [None, "world"])
+@pytest.mark.parametrize("at", [[9e307, -1e307], [0.0], np.linspace(-1.0, 1.0, 50) * 1e308])
+def test_key_times_whose_difference_overflows_are_named(method, velocity, at):
+    """Refused whichever sampler runs and wherever the samples fall (a sample at 0 has
+    a finite distance from the first key: over the infinite span, a fraction of 0)."""
     keys = qk.random(3, rng=3)
     times = np.array([[-1e308, 1e308, 1.5e308]])
     with pytest.raises(ValueError, match=r"`times` of track 0: keys 0 and 1 .* overflows"):
-        qk.sample_tracks(keys[None], times, np.array([9e307, -1e307]), method=method)
+        qk.sample_tracks(keys[None], times, np.array(at), method=method, velocity=velocity)
+    ok = np.array([[-8e307, 8e307, 1.5e308]])  # spans up to 1.6e308: finite
+    q = qk.sample_tracks(keys[None], ok, np.array(at), method=method)
+    assert np.all(np.isfinite(q))
