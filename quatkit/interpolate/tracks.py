@@ -134,7 +134,7 @@ def _check_times(t: np.ndarray, off: np.ndarray) -> None:
     # range) leave no fraction to interpolate with: refused here, before any sampler
     # divides by an infinite span. Each track increases, so its ends bound it: O(T).
     ends = np.abs(np.concatenate((t[off[:-1]], t[off[1:] - 1])))
-    if ends.max() > 8.98846567431158e307:
+    if ends.max() >= 8.98846567431158e307:  # 2**1023: below it, no difference overflows
         _raise_span(t, off, strict=False)
 
 
@@ -257,24 +257,15 @@ def sample_tracks(
         # read-only views whichever way the arrays came (as for prepare below): one
         # kernel specialisation serves them all
         t = readonly(t)
-        src = readonly(k)
-        ctrl = empty((0, 4), dt)
-        if squad:
-            src = empty((n, 4), dt)
-            ctrl = empty((n, 4), dt)
-            track = np.repeat(np.arange(nt, dtype=np.int64), np.diff(off))
-            kf = readonly(np.ascontiguousarray(k).reshape(-1))
-            if run(_k.squad_keys, n, kf, t, off, track, codes, src.reshape(-1),
-                   ctrl.reshape(-1), cost=COST_HEAVY, parts=-(-n // _k.KEY_CHUNK)):  # fmt: skip
-                _raise_bad_keys(k, off)
-            src = readonly(src)
-        ctrl = readonly(ctrl)
         kernel = _k.sample_direct_squad if squad else _k.sample_direct
+        src, ctrl = _direct_keys(k, t, off, codes, squad)
         badk, bad, outside, redo = run(
             kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
         )
-        if redo and not badk and not bad and not squad:  # keys far from unit: normalise
-            src = readonly(_near_unit_keys(k))
+        if redo and not badk and not bad:  # keys far from unit: normalise those keys
+            # (for squad: keys whose squared norm is subnormal, which its key pass does
+            # not normalise to within the limit)
+            src, ctrl = _direct_keys(_near_unit_keys(k), t, off, codes, squad)
             badk, bad, outside, redo = run(
                 kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
             )
@@ -322,6 +313,24 @@ def sample_tracks(
         if outside and extrapolate == "error":
             _raise_outside(a, t, off)
     return (q, w) if velocity else q
+
+
+def _direct_keys(k: np.ndarray, t: np.ndarray, off: np.ndarray, codes, squad: bool):
+    """The keys and control points the direct sampler reads, as read-only views (one
+    kernel specialisation serves every input): the keys themselves and no control
+    points, or for a call with squad tracks the unit keys and control points of
+    ``_k.squad_keys``."""
+    n = k.shape[0]
+    if not squad:
+        return readonly(k), readonly(empty((0, 4), k.dtype))
+    kq = empty((n, 4), k.dtype)
+    ctrl = empty((n, 4), k.dtype)
+    track = np.repeat(np.arange(off.shape[0] - 1, dtype=np.int64), np.diff(off))
+    kf = readonly(np.ascontiguousarray(k).reshape(-1))
+    if run(_k.squad_keys, n, kf, t, off, track, codes, kq.reshape(-1), ctrl.reshape(-1),
+           cost=COST_HEAVY, parts=-(-n // _k.KEY_CHUNK)):  # fmt: skip
+        _raise_bad_keys(k, off)
+    return readonly(kq), readonly(ctrl)
 
 
 _LEAVES_DONE: set = set()

@@ -332,9 +332,34 @@ def test_key_times_whose_difference_overflows_are_named(method, velocity, at):
     """Refused whichever sampler runs and wherever the samples fall (a sample at 0 has
     a finite distance from the first key: over the infinite span, a fraction of 0)."""
     keys = qk.random(3, rng=3)
-    times = np.array([[-1e308, 1e308, 1.5e308]])
-    with pytest.raises(ValueError, match=r"`times` of track 0: keys 0 and 1 .* overflows"):
-        qk.sample_tracks(keys[None], times, np.array(at), method=method, velocity=velocity)
+    for times in ([[-1e308, 1e308, 1.5e308]], [[-(2.0**1023), 2.0**1023, 1.5e308]]):
+        with pytest.raises(ValueError, match=r"`times` of track 0: keys 0 and 1 .* overflows"):
+            qk.sample_tracks(keys[None], np.array(times), np.array(at), method=method,
+                             velocity=velocity)  # fmt: skip
     ok = np.array([[-8e307, 8e307, 1.5e308]])  # spans up to 1.6e308: finite
     q = qk.sample_tracks(keys[None], ok, np.array(at), method=method)
     assert np.all(np.isfinite(q))
+
+
+@pytest.mark.parametrize("velocity", [None, "world"])
+def test_squad_weights_do_not_overflow_for_huge_key_times(velocity):
+    """The weights of the logs around a key come from its two spans, whose sum may
+    overflow while each is finite: scaling every time by 1e307 changes nothing."""
+    keys = qk.random(3, rng=3)
+    t = np.array([-5.0, 0.0, 5.0])
+    at = np.array([-2.5, 1.0, 2.5])
+    small = qk.sample_tracks(keys[None], t[None], at, method="squad")
+    big = qk.sample_tracks(keys[None], 1e307 * t[None], 1e307 * at, method="squad",
+                           velocity=velocity)  # fmt: skip
+    same_rotation((big[0] if velocity else big)[0], small[0], 1e-15)
+    np.testing.assert_array_equal(qk.squad_controls(keys, 1e307 * t), qk.squad_controls(keys, t))
+
+
+def test_squad_tracks_of_keys_with_a_subnormal_squared_norm():
+    """Keys of norm 1e-160 (squared norm subnormal) are rotations: normalised exactly
+    (as slerp tracks do) before their control points are made."""
+    keys = qk.random(4, rng=5)
+    t = [[0.0, 1.0, 2.5, 3.0]]
+    at = np.linspace(-0.5, 3.5, 41)
+    ref = qk.sample_tracks(keys[None], t, at, method="squad")
+    same_rotation(qk.sample_tracks(1e-160 * keys[None], t, at, method="squad"), ref, 1e-15)

@@ -348,7 +348,7 @@ def _controls_curve(keys, times, out, m):
             if not uniform:
                 dn = times[row, k] - times[row, k - 1]
                 dp = times[row, k + 1] - times[row, k]
-                wn, wp = dn / (2.0 * (dn + dp)), dp / (2.0 * (dn + dp))
+                wn, wp = log_weights(dn, dp)
             s = control(u, nxt, prev, wn, wp)
         out[m, k, 0] = s[0]
         out[m, k, 1] = s[1]
@@ -399,6 +399,16 @@ def segment_log(a, b):
         return (0.0, 0.0, 0.0)
     k = math.atan2(v, w) / v
     return (k * x, k * y, k * z)
+
+
+@scalar
+def log_weights(dn, dp):
+    """``(Δ₋ / (2 (Δ₋ + Δ₊)), Δ₊ / (2 (Δ₋ + Δ₊)))``, the weights of the logs around a key
+    from the time spans before and after it, computed from halves so that the sum cannot
+    overflow: the same bits as the plain formula for spans in the normal range, and
+    finite for any two finite spans."""
+    h = 0.5 * dn + 0.5 * dp
+    return 0.25 * dn / h, 0.25 * dp / h
 
 
 @scalar

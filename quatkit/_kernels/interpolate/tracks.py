@@ -32,6 +32,7 @@ from .elementwise import (
     _slerp_flat,
     _squad_flat,
     control,
+    log_weights,
     segment_log,
     unit64,
 )
@@ -109,12 +110,13 @@ def _control_at(kq, times, offsets, track, codes, logs, i):
         return row4(kq, i)
     dn = times[i] - times[i - 1]
     dp = times[i + 1] - times[i]
+    wn, wp = log_weights(dn, dp)
     s = control(
         unit64(row4(kq, i)),
         (logs[i, 0], logs[i, 1], logs[i, 2]),
         (logs[i - 1, 0], logs[i - 1, 1], logs[i - 1, 2]),
-        dn / (2.0 * (dn + dp)),
-        dp / (2.0 * (dn + dp)),
+        wn,
+        wp,
     )
     T = type(kq[i, 0])
     return (T(s[0]), T(s[1]), T(s[2]), T(s[3]))
@@ -233,10 +235,11 @@ def _squad_block(kf, times, offsets, track, codes, kqf, cf, lo, hi):
         tr = track[i]
         inner = codes[tr] == SQUAD and i != offsets[tr] and i != offsets[tr + 1] - 1
         own += 0 if inner else 1
-        dn = times[i] - times[i - 1] if inner else 0.0
-        dp = times[i + 1] - times[i] if inner else 0.0
-        wn[i - lo] = dn / (2.0 * (dn + dp)) if inner else 0.0
-        wp[i - lo] = dp / (2.0 * (dn + dp)) if inner else 0.0
+        dn = times[i] - times[i - 1] if inner else 1.0
+        dp = times[i + 1] - times[i] if inner else 1.0
+        a, b = log_weights(dn, dp)
+        wn[i - lo] = a if inner else 0.0
+        wp[i - lo] = b if inner else 0.0
     uv = uf[4 * d :]
     lv = lf[3 * d :]
     for j in range(h):
