@@ -117,26 +117,17 @@ def _lock_cache_file(dispatcher) -> None:
     cf.save, cf.load = locked(save), locked(load)
 
 
-def _renamed(fn, suffix: str):
-    # numba names its cache files after the function's qualified name; the serial and the
-    # parallel build of one body need distinct names or they would load each other's code.
-    clone = types.FunctionType(
-        fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__
-    )
-    clone.__qualname__ = f"{fn.__qualname__}__{suffix}"
-    clone.__doc__ = fn.__doc__
-    clone.__module__ = fn.__module__
-    return clone
-
-
 def clone(fn, suffix: str, **names):
     """A copy of the Python function ``fn`` (or a dispatcher's) named ``<qualname>__<suffix>``
     in which the given global names have other values. A module-level flag set to a
     constant this way prunes the branches it guards before numba types them, so the
     functions they call are not compiled for the copy."""
     fn = getattr(fn, "py_func", fn)
-    env = dict(fn.__globals__)
-    env.update(names)
+    # without replaced names the copy shares the module's globals (names defined after
+    # it stay visible to numba, which resolves them at compile time); numba names its
+    # cache files after the qualified name, so copies of one body (a kernel's serial and
+    # parallel builds) never load each other's code
+    env = {**fn.__globals__, **names} if names else fn.__globals__
     copy = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
     copy.__qualname__ = f"{fn.__qualname__}__{suffix}"
     copy.__doc__ = fn.__doc__
@@ -176,16 +167,15 @@ def called(helper, name: str | None = None):
     if twin is not None:
         return twin
     fn = _INLINE[helper]
-    env = dict(fn.__globals__)
+    swap = {}
     for ref in fn.__code__.co_names:
-        value = env.get(ref)
+        value = fn.__globals__.get(ref)
         if isinstance(value, numba.core.registry.CPUDispatcher) and value in _INLINE:
-            env[ref] = called(value)
-    clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
-    clone.__qualname__ = name or f"{fn.__qualname__}__called"
-    clone.__doc__ = fn.__doc__
-    clone.__module__ = fn.__module__
-    twin = _CALLED[helper] = scalar(clone)
+            swap[ref] = called(value)
+    copy = clone(fn, "called", **swap)
+    if name:
+        copy.__qualname__ = name
+    twin = _CALLED[helper] = scalar(copy)
     return twin
 
 
@@ -209,12 +199,12 @@ class BatchKernel:
         self.name = f"{fn.__module__}.{fn.__qualname__}"
         self.flat = None
         if whole is None:
-            self.serial = numba.njit(cache=False, **_COMMON)(_renamed(fn, "serial"))
+            self.serial = numba.njit(cache=False, **_COMMON)(clone(fn, "serial"))
             _enable_cache(self.serial)
             REGISTRY.append((self.name + "[serial]", self.serial))
         else:
             self.serial = whole
-        self.parallel = numba.njit(cache=False, parallel=True, **_COMMON)(_renamed(fn, "parallel"))
+        self.parallel = numba.njit(cache=False, parallel=True, **_COMMON)(clone(fn, "parallel"))
         _enable_cache(self.parallel)
         REGISTRY.append((self.name + "[parallel]", self.parallel))
 
