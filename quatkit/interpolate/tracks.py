@@ -212,11 +212,15 @@ def sample_tracks(
     Notes
     -----
     A sample time equal to a key time returns that key exactly (bit for bit when the key
-    is unit to rounding; other keys are normalised). Signs need no care: each segment runs
-    from its first key to the second key or its negative, whichever is nearer, so a track
-    with some keys negated gives the same rotations. Tracks with one key are constant;
-    tracks without keys, NaN key times and times that do not increase are refused with
-    the track and key index.
+    is unit to rounding; other keys are normalised). Every finite nonzero key is a
+    rotation, also one whose squared norm under- or overflows in its precision (a norm
+    of 1e-170 or 1e200 in float64, 1e-25 or 1e20 in float32): such keys are normalised
+    by :func:`quatkit.normalize` first; keys that are zero or have a component that is
+    not finite are refused, counted, with the first one's track and index. Signs need
+    no care: each segment runs from its first key to the second key or its negative,
+    whichever is nearer, so a track with some keys negated gives the same rotations.
+    Tracks with one key are constant; tracks without keys, NaN key times and times that
+    do not increase are refused with the track and key index.
 
     Examples
     --------
@@ -262,17 +266,17 @@ def sample_tracks(
         badk, bad, outside, redo = run(
             kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
         )
-        if redo and not badk and not bad:  # keys far from unit: normalise those keys
-            # (for squad: keys whose squared norm is subnormal, which its key pass does
-            # not normalise to within the limit)
-            src, ctrl = _direct_keys(_near_unit_keys(k), t, off, codes, squad)
+        if badk or (redo and not bad):  # keys far from unit: normalise those keys
+            # (keys of a squared norm that is subnormal or overflows, which the kernels
+            # cannot make unit exactly; keys that are not rotations are refused here)
+            src, ctrl = _direct_keys(_rotation_keys(k, off), t, off, codes, squad)
             badk, bad, outside, redo = run(
                 kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
             )
-        if redo and not badk and not bad:  # unit keys, fractions in [0, 1]: an overflow
+        if badk:  # (unit keys)
+            raise RuntimeError("sample_tracks: normalised keys were refused")
+        if redo and not bad:  # unit keys, fractions in [0, 1]: an overflow
             _raise_span(t, off)
-        if badk:
-            _raise_bad_keys(k, off)
         if bad:
             raise_nonfinite(a, "at", core=0)
         if outside and extrapolate == "error":
@@ -287,10 +291,17 @@ def sample_tracks(
     # memory map): one kernel specialisation serves them all
     k, t = readonly(k), readonly(t)
     parts = -(-n // _k.KEY_CHUNK)  # chunks of keys, each a work item of both passes
-    if run(
-        _k.prepare, n, k, t, off, track, codes, kq, ctrl, seg, logs, cost=COST_HEAVY, parts=parts
-    ):
-        _raise_bad_keys(k, off)
+    for attempt in range(2):
+        if not run(
+            _k.prepare, n, k, t, off, track, codes, kq, ctrl, seg, logs, cost=COST_HEAVY,
+            parts=parts,
+        ):
+            break
+        if attempt:  # (unit keys)
+            raise RuntimeError("sample_tracks: normalised keys were refused")
+        # keys that are not rotations are refused; finite keys whose squared norm is
+        # subnormal or overflows are normalised first, and the keys prepared again
+        k = readonly(_rotation_keys(k, off))
     if ns:
         bad, outside = run(
             _k.sample,
@@ -329,7 +340,9 @@ def _direct_keys(k: np.ndarray, t: np.ndarray, off: np.ndarray, codes, squad: bo
     kf = readonly(np.ascontiguousarray(k).reshape(-1))
     if run(_k.squad_keys, n, kf, t, off, track, codes, kq.reshape(-1), ctrl.reshape(-1),
            cost=COST_HEAVY, parts=-(-n // _k.KEY_CHUNK)):  # fmt: skip
-        _raise_bad_keys(k, off)
+        # zero, not finite, or a squared norm that is zero or overflows: refused, or
+        # normalised first (then no key is bad)
+        return _direct_keys(_rotation_keys(k, off), t, off, codes, squad)
     return readonly(kq), readonly(ctrl)
 
 
@@ -365,7 +378,8 @@ def _near_unit_keys(k: np.ndarray) -> np.ndarray:
     limit (``_k.FAR_KEY``) from 1 normalised (a copy); the others keep their bits. Half,
     in float64: the sampler tests the squared norm in the keys' own precision."""
     k64 = k.astype(F64)
-    far = np.abs(np.einsum("ij,ij->i", k64, k64) - 1.0) > 0.5 * _k.FAR_KEY
+    with np.errstate(over="ignore"):  # (a squared norm of inf is far)
+        far = np.abs(np.einsum("ij,ij->i", k64, k64) - 1.0) > 0.5 * _k.FAR_KEY
     out = np.array(k, copy=True, order="C")
     out[far] = normalize(out[far])
     return out
@@ -392,10 +406,17 @@ def _raise_span(t: np.ndarray, off: np.ndarray, strict: bool = True) -> None:
     )
 
 
-def _raise_bad_keys(k: np.ndarray, off: np.ndarray) -> None:
-    with np.errstate(over="ignore", invalid="ignore"):
-        n2 = np.einsum("ij,ij->i", k.astype(F64), k.astype(F64))
-    bad = ~(np.isfinite(n2) & (n2 > 0))
+def _rotation_keys(k: np.ndarray, off: np.ndarray) -> np.ndarray:
+    """``k`` with its keys far from unit normalised (:func:`_near_unit_keys`), after
+    refusing keys that are not rotations: zero, or with a component that is not finite.
+    Every other key is one, however small or large its norm in its precision."""
+    bad = ~(np.isfinite(k).all(axis=1) & (k != 0).any(axis=1))
+    if bad.any():
+        _raise_bad_keys(bad, off)
+    return _near_unit_keys(k)
+
+
+def _raise_bad_keys(bad: np.ndarray, off: np.ndarray) -> None:
     i = int(np.argmax(bad))
     tr = int(_track_of(off, i))
     raise ValueError(

@@ -163,9 +163,21 @@ def test_float32_within_1e6_of_float64():
         same_rotation(q32, q64, 1e-6)
 
 
-@pytest.mark.parametrize("low, high", [(0.5, 3), (1e-160, 1e-150), (1e100, 1e150)])
+@pytest.mark.parametrize(
+    "low, high",
+    [
+        (0.5, 3),
+        (1e-160, 1e-150),
+        (1e100, 1e150),
+        (1e-160, 1e-156),  # squared norms subnormal
+        (1e-175, 1e-165),  # squared norms 0 in float64
+        (1e160, 1e300),  # squared norms inf in float64
+    ],
+)
 def test_non_unit_keys_are_normalised(low, high):
-    # norms near 1, tiny (squared norms subnormal) and huge; a few samples or many per key
+    # every finite nonzero key is a rotation, whatever its squared norm does in float64;
+    # a few samples or many per key (the direct and the two-pass sampler), and with the
+    # velocity (two-pass)
     keys, times = ragged(4, seed=17, kmin=2)
     rng = np.random.default_rng(18)
     scaled = [k * rng.uniform(low, high, (len(k), 1)) for k in keys]
@@ -176,6 +188,48 @@ def test_non_unit_keys_are_normalised(low, high):
                 qk.sample_tracks(keys, times, at, method=method),
                 atol=1e-15,
             )
+            got, w_got = qk.sample_tracks(scaled, times, at, method=method, velocity="body")
+            ref, w_ref = qk.sample_tracks(keys, times, at, method=method, velocity="body")
+            np.testing.assert_allclose(got, ref, atol=1e-15)
+            np.testing.assert_allclose(w_got, w_ref, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "low, high",
+    [(1e-21, 1e-20), (1e-26, 1e-24), (1e20, 1e30)],  # subnormal, 0 and inf in float32
+)
+def test_float32_keys_whose_squared_norm_leaves_float32_are_normalised(low, high):
+    keys, times = ragged(3, seed=21, kmin=2, dtype=np.float32)
+    rng = np.random.default_rng(22)
+    scaled = [(k * rng.uniform(low, high, (len(k), 1))).astype(np.float32) for k in keys]
+    assert all(np.isfinite(k).all() and (k != 0).any(axis=1).all() for k in scaled)
+    for at in (np.linspace(-1, 5, 31), np.linspace(-1, 5, 3001)):
+        for method in REFS:
+            for velocity in (None, "body"):
+                got = qk.sample_tracks(scaled, times, at, method=method, velocity=velocity)
+                ref = qk.sample_tracks(keys, times, at, method=method, velocity=velocity)
+                q_got, q_ref = (got[0], ref[0]) if velocity else (got, ref)
+                assert q_got.dtype == np.float32
+                same_rotation(q_got, q_ref, 2e-6)
+
+
+@pytest.mark.parametrize("velocity", [None, "body"])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_zero_and_non_finite_keys_are_counted_among_far_ones(velocity, dtype):
+    # the count names the keys that are not rotations, not the finite ones whose squared
+    # norm under- or overflows in the keys' precision
+    keys, times = ragged(2, seed=23, kmin=4, kmax=4, dtype=dtype)
+    keys[1][0] = 0.0
+    keys[1][2, 1] = np.inf
+    keys[0][1] *= dtype(1e-30) if dtype == np.float32 else 1e-200
+    keys[0][2] *= dtype(1e30) if dtype == np.float32 else 1e200
+    for at in (np.linspace(0, 1, 5), np.linspace(0, 1, 500)):
+        with pytest.raises(
+            ValueError,
+            match=r"`keys` contains 2 quaternion\(s\) that are zero or not finite "
+            r"\(first in track 1, key index 0\)",
+        ):
+            qk.sample_tracks(keys, times, at, velocity=velocity)
 
 
 @pytest.mark.parametrize(

@@ -54,13 +54,17 @@ _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 
 @inline
 def _unit_row(keys, i):
-    """Key ``i`` as a unit quaternion (bit for bit when unit to rounding), and whether it
-    names a rotation."""
+    """Key ``i`` as a unit quaternion (bit for bit when unit to rounding), and whether
+    that is exact to rounding: false for a key that is zero or not finite, and for one
+    whose squared norm is subnormal or overflows in the keys' precision (a finite key
+    of those the caller normalises first, :func:`quatkit.algebra.normalize`)."""
     x, y, z, w = keys[i, 0], keys[i, 1], keys[i, 2], keys[i, 3]
     n2 = x * x + y * y + z * z + w * w
     T = type(x)
     s = T(1.0) / math.sqrt(n2) if abs(n2 - T(1.0)) > unit_tol(x) else T(1.0)
-    return (x * s, y * s, z * s, w * s), n2 > T(0.0) and n2 < T(math.inf)
+    # the smallest normal number of the precision (the test is folded as unit_tol's)
+    tiny = T(1.1754943508222875e-38) if T(1.0) + T(1e-10) == T(1.0) else T(2.2250738585072014e-308)
+    return (x * s, y * s, z * s, w * s), n2 >= tiny and n2 < T(math.inf)
 
 
 @scalar
@@ -146,7 +150,9 @@ def _controls_pass(kq, times, offsets, track, codes, logs, ctrl, seg, lo, hi):
 @batch
 def prepare(keys, times, offsets, track, codes, kq, ctrl, seg, logs):
     """Unit keys, per-segment angles (and logs), squad control points and their angles;
-    returns the number of keys that are not rotations. Two parallel passes."""
+    returns the number of keys :func:`_unit_row` cannot make unit exactly (zero, not
+    finite, or a squared norm out of range: the caller normalises them and calls
+    again). Two parallel passes."""
     n = keys.shape[0]
     nc = (n + KEY_CHUNK - 1) // KEY_CHUNK
     bad = 0
@@ -167,7 +173,8 @@ def _squad_block(kf, times, offsets, track, codes, kqf, cf, lo, hi):
     with ``atan2`` and ``sin``/``cos`` as vectorisable polynomials), of keys given flat
     (``(4 n,)``): each stage a loop over the block, the units and logs of the
     neighbouring keys computed again rather than waited for. Returns the number of keys
-    that are not rotations.
+    whose squared norm is zero or not finite (keys that are not rotations, or finite
+    ones out of range, which the caller normalises first).
 
     The vectorised loops index views from 0: LLVM must see non-negative indices to
     drop numba's wraparound of negative ones, which keeps a loop scalar."""
@@ -273,7 +280,7 @@ def _squad_block(kf, times, offsets, track, codes, kqf, cf, lo, hi):
 def squad_keys(kf, times, offsets, track, codes, kqf, cf):
     """Unit keys and squad control points (the keys themselves at the ends of a track
     and on tracks of other methods) for :func:`sample_direct`, all given flat
-    (``(4 n,)``); returns the number of keys that are not rotations. One parallel pass
+    (``(4 n,)``); returns :func:`_squad_block`'s count of bad keys. One parallel pass
     over chunks of keys."""
     n = kf.shape[0] // 4
     nc = (n + KEY_CHUNK - 1) // KEY_CHUNK
