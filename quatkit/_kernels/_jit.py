@@ -23,6 +23,8 @@ compiled in memory.
 from __future__ import annotations
 
 import os
+import sys
+import threading
 import types
 
 import numba
@@ -60,6 +62,7 @@ REGISTRY: list[tuple[str, object]] = []
 
 
 def _enable_cache(dispatcher) -> None:
+    _compile_on_own_chunk(dispatcher)
     if not CACHE:
         return
     try:
@@ -115,6 +118,51 @@ def _lock_cache_file(dispatcher) -> None:
         return call
 
     cf.save, cf.load = locked(save), locked(load)
+
+
+def _run_on_own_chunk(fn, args, kws):
+    return fn(*args, **kws)
+
+
+# CPython 3.11 and 3.12 keep the frames of a thread in chunks of 16 KiB, and free a chunk
+# as soon as the frame that opened it returns (cpython issue gh-142183, fixed in later
+# 3.13 and 3.14 releases by keeping one chunk). numba's compiler recurses deeply (type
+# inference, deep copies of the IR of each inline helper); where a hot recursion sits on
+# a chunk boundary, every call across it maps a new chunk and every return unmaps it.
+# A compile nested in another one (a helper compiled while its caller is typed) hit this
+# for `to_rotvec`'s first call: 113 000 mmap/munmap pairs of 16 KiB, 0.8 s of system
+# time in a 2.3 s first call (AMD EPYC; strace -c). A compile therefore starts in a frame
+# whose evaluation stack is declared (never used) larger than 2 MiB: the interpreter
+# gives that frame a chunk of its own of 4 MiB, and the frames of the compile that
+# follow fit in the ~2 MiB left of it, away from any boundary. The chunk is mapped and
+# unmapped once per compile (microseconds); only the pages the frames touch are used.
+if sys.implementation.name == "cpython" and sys.version_info >= (3, 11):
+    _run_on_own_chunk.__code__ = _run_on_own_chunk.__code__.replace(
+        co_stacksize=_run_on_own_chunk.__code__.co_stacksize + ((2 << 20) + (16 << 10)) // 8
+    )
+_COMPILING = threading.local()  # .active: this thread runs a compile on its own chunk
+
+
+def _compile_on_own_chunk(dispatcher) -> None:
+    """Make ``dispatcher``'s compiles (a call with new argument types, an explicit
+    ``compile``; cache loads too) start on a chunk of their own (see above); a compile
+    nested in one that did runs as it is."""
+
+    def on_own_chunk(method):
+        def call(*args, **kws):
+            if getattr(_COMPILING, "active", False):
+                return method(*args, **kws)
+            _COMPILING.active = True
+            try:
+                return _run_on_own_chunk(method, args, kws)
+            finally:
+                _COMPILING.active = False
+
+        return call
+
+    # numba's C dispatcher looks `_compile_for_args` up on the instance
+    dispatcher._compile_for_args = on_own_chunk(dispatcher._compile_for_args)
+    dispatcher.compile = on_own_chunk(dispatcher.compile)
 
 
 def clone(fn, suffix: str, **names):

@@ -257,7 +257,6 @@ def sample_tracks(
         # threaded only with two work items or more: runs of samples (of one track or
         # several) or chunks of keys (the pass that checks every key)
         parts = max(-(-(nt * ns) // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
-        _leaves_first(dt, squad)
         # read-only views whichever way the arrays came (as for prepare below): one
         # kernel specialisation serves them all
         t = readonly(t)
@@ -344,33 +343,6 @@ def _direct_keys(k: np.ndarray, t: np.ndarray, off: np.ndarray, codes, squad: bo
         # normalised first (then no key is bad)
         return _direct_keys(_rotation_keys(k, off), t, off, codes, squad)
     return readonly(kq), readonly(ctrl)
-
-
-_LEAVES_DONE: set = set()
-
-
-def _leaves_first(dt: np.dtype, squad: bool) -> None:
-    """Compile (or load) the direct sampler's vectorised loops on their own before the
-    sampler, once per dtype and process (squad's only for a call with squad tracks).
-    Compiled inside the sampler's own compile, as a callee, ``_slerp_flat`` took
-    2.5-2.6 s; on its own 1.0-1.3 s, and the whole cold first call went from 5.2-6.1 to
-    3.8-4.7 s (Intel Xeon VM; numba deep-copies each inline helper's IR per call site,
-    about 3x slower inside the larger compile). With a warm cache these are cache
-    loads."""
-    key = (dt, squad)
-    if key in _LEAVES_DONE:
-        return
-    from numba import types
-
-    from .._kernels.interpolate import elementwise as _ke
-
-    arr = types.Array(types.float32 if dt == np.float32 else types.float64, 1, "C")
-    sig = (arr, arr, arr, arr, types.Array(types.int8, 1, "C"))
-    _ke._slerp_flat.compile(sig)
-    _ke._nlerp_flat.compile(sig)
-    if squad:
-        _ke._squad_flat.compile(sig[:2] + sig[:2] + sig[2:])
-    _LEAVES_DONE.add(key)
 
 
 def _near_unit_keys(k: np.ndarray) -> np.ndarray:

@@ -229,3 +229,56 @@ def test_a_cache_folder_without_locks_never_breaks_a_call(tmp_path):
                            text=True, timeout=300, env=env)  # fmt: skip
         assert r.returncode == 0, r.stderr
         assert r.stdout.split() == ["81", "42"]
+
+
+_CHUNK_SWEEP = """
+import json, resource
+from quatkit._kernels import _jit
+
+def leaf():
+    return 0
+
+def deep(n, calls):
+    if n:
+        return deep(n - 1, calls)
+    for _ in range(calls):
+        leaf()
+    return 0
+
+def sweep():  # a loop of calls at every depth to ~50 KiB of frames: across chunk bounds
+    for depth in range(400):
+        deep(depth, 2000)
+
+def faults(fn, *args):
+    f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    fn(*args)
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0
+
+print(json.dumps([faults(_jit._run_on_own_chunk, sweep, (), {}), faults(sweep)]))
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="resource.getrusage is POSIX")
+def test_compiles_run_on_a_frame_chunk_of_their_own():
+    # CPython 3.11/3.12 map and unmap a 16 KiB chunk of frames on every call across a
+    # chunk boundary (gh-142183): numba's deep compiler recursion sat on one, and a first
+    # call spent 0.8 s in the system. Calls loop at every depth of a sweep here: on
+    # quatkit's chunk for compiles they never cross a boundary, so they touch no new
+    # page (outside it, a 3.11 interpreter faults 1300 pages or more)
+    own, plain = json.loads(run_py(_CHUNK_SWEEP))
+    assert own < 200, (own, plain)
+
+
+def test_every_kernel_compiles_through_the_chunk_guard_and_a_failed_compile_resets_it():
+    from quatkit._kernels import _jit
+    from quatkit._kernels.algebra import multiply
+
+    assert all(
+        "on_own_chunk" in d._compile_for_args.__qualname__
+        and "on_own_chunk" in d.compile.__qualname__
+        for _, d in _jit.REGISTRY
+    )
+    with pytest.raises(numba.core.errors.TypingError):
+        multiply.serial(np.zeros((2, 4)), "not an array", np.zeros((2, 4)))
+    assert not getattr(_jit._COMPILING, "active", False)
+    assert np.array_equal(qk.multiply([0.0, 0, 0, 1], [0.0, 0, 0, 1]), [0.0, 0, 0, 1])
