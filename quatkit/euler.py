@@ -106,10 +106,11 @@ def from_euler(seq: str, angles, degrees: bool = False) -> np.ndarray:
     if n == 0:
         return o
     scale = math.pi / 180.0 if degrees else 1.0
+    a = a.reshape(-1, k)
     if run(
-        _k.from_euler,
+        _k.from_euler_c3 if k == 3 and a.flags.c_contiguous else _k.from_euler,
         n,
-        a.reshape(-1, k),
+        a,
         np.array(axes, np.int64),
         intrinsic,
         scale,
@@ -183,6 +184,7 @@ def _warmup(dtype: np.dtype, n: int) -> None:
     q = np.random.default_rng(0).standard_normal((n, 4)).astype(dtype)
     for seq in ("xyz", "ZYX", "zxz"):
         from_euler(seq, to_euler(q, seq, warn=False))
+    from_euler("z", q[:, 0].copy())  # fewer than three axes: the general kernel
 
 
 # ---------------------------------------------------------------- Davenport angles

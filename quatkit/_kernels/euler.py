@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, inline, scalar
+from ._jit import batch, clone, inline, scalar
 from ._layout import quat_row, quat_rows
 from ._layout import row_step as _step
 from ._mathfn import (
@@ -31,10 +31,16 @@ from ._store import BLOCK
 _BLOCK = 1024
 
 
-@batch
+# True in the copy of from_euler for three angles a row, C-contiguous (from_euler_c3,
+# made at the end of the module, when every helper it calls is defined): its first call
+# then compiles only that path (the others are pruned before numba types them)
+_C3 = False
+
+
 def from_euler(angles, axes, intrinsic, scale, out):
     """Compose elementary rotations: intrinsic ``e0 ⊗ e1 ⊗ e2``, extrinsic
-    ``e2 ⊗ e1 ⊗ e0``."""
+    ``e2 ⊗ e1 ⊗ e0``. For three angles a row in a C-contiguous batch call
+    :data:`from_euler_c3` (the same bits)."""
     n = out.shape[0]
     k = axes.shape[0]
     half = 0.5 * scale
@@ -42,17 +48,16 @@ def from_euler(angles, axes, intrinsic, scale, out):
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
         m = min(_BLOCK, n - lo)
-        h = np.empty(m * k)
         sn = np.empty(m * k)
         cs = np.empty(m * k)
-        nb = 0
-        if k == 3 and angles.flags.c_contiguous:
+        if _C3:
             # the block's angles are one contiguous run: the half angles' sines and
             # cosines in one pass (same bits as the three passes below)
-            nb = sincos_scaled_into(angles[lo : lo + m].reshape(-1), half, sn, cs)
+            bad += sincos_scaled_into(angles[lo : lo + m].reshape(-1), half, sn, cs)
             _compose3(sn, cs, axes[0], axes[1], axes[2], intrinsic, out[lo : lo + m])
-            bad += nb
             continue
+        h = np.empty(m * k)
+        nb = 0
         if k == 3:
             nb = _halves3(angles[lo : lo + m], half, h)
         else:
@@ -405,3 +410,7 @@ def to_davenport(q, pre, extrinsic, scale, out):
             q, pre, sa, extrinsic, scale, out, lo, min(total, lo + BLOCK) - lo
         )
     return locked
+
+
+from_euler_c3 = batch(clone(from_euler, "c3", _C3=True))
+from_euler = batch(from_euler)

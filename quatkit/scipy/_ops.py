@@ -194,7 +194,9 @@ def from_euler(angles: np.ndarray, axes: np.ndarray, intrinsic: bool, scale: flo
     out = empty(angles.shape[:-1] + (4,), F64)
     n = out.size >> 2
     if n:
-        run(_ke.from_euler, n, angles.reshape(-1, k), axes, intrinsic, scale, _rows(out, 4))
+        a = angles.reshape(-1, k)
+        kernel = _ke.from_euler_c3 if k == 3 and a.flags.c_contiguous else _ke.from_euler
+        run(kernel, n, a, axes, intrinsic, scale, _rows(out, 4))
     return out
 
 
