@@ -106,8 +106,11 @@ def _align(a, b, weights, return_sensitivity: bool, strict: bool = False):
         s[-1] = -s[-1]
         u[:, -1] = -u[:, -1]
     c = u @ vh
-    ssd = np.sum(w * np.sum(b2**2 + a2**2, axis=-1)) - 2 * np.sum(s)
-    rssd = np.float64(np.sqrt(max(ssd, 0.0)))
+    # the residuals themselves, not scipy's Σ w (|a|² + |b|²) - 2 Σ s: that difference
+    # cancels for a good fit (relative errors up to 8.5e-10 in rssd for vectors of norm
+    # about 1 with noise 1e-3, against 1e-16 here); one more pass over the pairs
+    r = a2 - b2 @ c.T
+    rssd = np.float64(np.sqrt(np.sum(w * np.einsum("ij,ij->i", r, r))))
     sens = None
     if return_sensitivity:
         zeta = (s[0] + s[1]) * (s[1] + s[2]) * (s[2] + s[0])

@@ -113,15 +113,28 @@ def test_approx_equal_against_scipy():
         qk.approx_equal([0.0, 0, 0, 0], [0.0, 0, 0, 1])
 
 
-def test_align_vectors_against_scipy():
-    b = RNG.normal(size=(20, 3))
+def _direct_rssd(q, a, b, w):
+    """sqrt(Σ w |a - q b|²) in long double: the value both rssd formulas approximate."""
+    r = a.astype(np.longdouble) - qk.rotate(q, b).astype(np.longdouble)
+    return np.sqrt(np.sum(w.astype(np.longdouble)[:, None] * r * r))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_align_vectors_against_scipy(seed):
+    rng = np.random.default_rng(seed)
+    b = rng.normal(size=(20, 3))
     r = SR.random(rng=5)
-    a = r.apply(b) + RNG.normal(size=(20, 3)) * 1e-3
-    w = RNG.uniform(0.1, 2, 20)
+    a = r.apply(b) + rng.normal(size=(20, 3)) * 1e-3
+    w = rng.uniform(0.1, 2, 20)
     q, rssd, sens = qk.align_vectors(a, b, w, return_sensitivity=True)
     rr, rrssd, rsens = SR.align_vectors(a, b, w, return_sensitivity=True)
     same_rotation(q, rr.as_quat(), 1e-12)
-    np.testing.assert_allclose(rssd, rrssd, rtol=1e-10)
+    # quatkit sums the residuals (each a - C b of norm 1e-3 from vectors of norm 1: good
+    # to about 1e-13); scipy's Σ w (|a|² + |b|²) - 2 Σ s cancels for a good fit (up to
+    # 8.5e-10 from the direct value over 200 such draws)
+    direct = _direct_rssd(q, a, b, w)
+    np.testing.assert_allclose(rssd, direct, rtol=1e-12)
+    np.testing.assert_allclose(rrssd, direct, rtol=1e-8)
     np.testing.assert_allclose(sens, rsens, rtol=1e-10)
     w[3] = np.inf  # the primary pair
     q, rssd = qk.align_vectors(a, b, w)
