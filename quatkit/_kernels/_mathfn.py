@@ -20,7 +20,8 @@ code, without branches on the data in their fast paths:
     zero or in ``[2**-900, 2**1000]`` (signed zeros included) and gives NaN for NaN.
 ``sincos_into(x, s, c)``, ``atan2_into(y, x, out)``
     whole 1-D arrays: a vectorisable pass with the fast variant, then a pass that
-    recomputes the rare elements outside its domain.
+    recomputes the rare elements outside its domain (``sincos`` for sines and cosines,
+    the C library for arc tangents).
 ``atan2_lite(y, x)``
     within 3 ulp (2.4 measured) on ``atan2_fast``'s domain: without its double-word
     corrections, a third faster; for results that are combined further anyway (Euler
@@ -505,10 +506,13 @@ def atan2f(y, x):
 
 @scalar
 def atan2_into(y, x, out):
-    """``out[i] = atan2(y[i], x[i])`` over 1-D arrays (``atan2`` accuracy).
+    """``out[i] = atan2(y[i], x[i])`` over 1-D arrays, within 1 ulp.
 
     The first pass uses :func:`atan2_fast` and vectorises for contiguous arrays; the
-    second recomputes the elements outside its domain with :func:`atan2`.
+    second recomputes the rare elements outside its domain (huge, tiny, infinite, NaN)
+    with the C library, which gives them its bits (as :func:`exp_into` and
+    :func:`log_into` do). Not :func:`atan2`: its own compile (0.2-0.3 s) would be part
+    of every first call that needs arc tangents of a block.
     """
     outside = 0
     for i in range(out.shape[0]):
@@ -521,10 +525,10 @@ def atan2_into(y, x, out):
 @inline
 def _atan2_fix(y, x, out):
     """Second pass of :func:`atan2_into`, run only when its first (vectorised) pass
-    counted elements outside ``atan2_fast``'s domain: :func:`atan2` for those."""
+    counted elements outside ``atan2_fast``'s domain: the C library for those."""
     for i in range(out.shape[0]):
         if not _in_fast_domain(abs(y[i]) + abs(x[i])):
-            out[i] = atan2(y[i], x[i])
+            out[i] = _libm_atan2(y[i], x[i])
 
 
 @inline

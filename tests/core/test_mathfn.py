@@ -373,16 +373,25 @@ def test_atan2_fast_is_atan2_inside_its_domain():
                                 _atan2_fast_loop)).all()
 
 
-def test_atan2_into_matches_atan2_everywhere():
+def test_atan2_into_is_atan2_fast_inside_its_domain_and_the_c_library_outside():
     rng = np.random.default_rng(6)
     y = log_uniform(rng, 1e-320, F64_MAX, 2000)
     x = log_uniform(rng, 1e-320, F64_MAX, 2000)
     y[::9] = math.inf
     x[::11] = math.nan
     x[::13] = -0.0
+    y[::17] *= -1.0
     out = np.empty_like(y)
     mf.atan2_into(y, x, out)
-    assert all(same(o, mf.atan2(a, b)) for o, a, b in zip(out, y, x))
+    m = np.abs(y) + np.abs(x)
+    inside = (m <= 2.0**1000) & ((m >= 2.0**-900) | (m == 0.0))
+    assert 100 < inside.sum() < 1900  # both passes
+    fast = atan2_array(y, x, _atan2_fast_loop)
+    for o, a, b, f, i in zip(out, y, x, fast, inside):
+        assert same(o, f if i else math.atan2(a, b)), (a, b)
+    ref = np.arctan2(y.astype(np.longdouble), x.astype(np.longdouble))
+    finite = np.isfinite(y) & np.isfinite(x)
+    assert max_ulp(out[finite], ref[finite]) <= 1.0
 
 
 @numba.njit
