@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 
 import numpy as np
 
 from .._dispatch import run
 from .._kernels.interpolate import tracks as _k
-from .._pool import empty
+from .._pool import MIN_BYTES, empty
 from .._validate import (
     F64,
     as_float,
@@ -116,9 +117,36 @@ def _pack(keys, times, offsets):
     dt = common_dtype(*ks) if ks else F64
     off = np.zeros(len(ks) + 1, np.int64)
     np.cumsum([q.shape[0] for q in ks], out=off[1:])
-    k = np.concatenate(ks).astype(dt, copy=False) if ks else np.empty((0, 4), dt)
-    t = np.concatenate(ts).astype(F64, copy=False) if ts else np.empty(0, F64)
+    n = int(off[-1])
+    k = _scratch("keys", (n, 4), dt)
+    t = _scratch("times", (n,), F64)
+    if ks:
+        np.concatenate(ks, out=k, casting="same_kind")
+        np.concatenate(ts, out=t, casting="same_kind")
     return k, t, off
+
+
+# The packed copies of per-track keys and times live only during the call: each thread
+# keeps its last ones (below the pool's threshold) for the next call, and larger ones
+# come from the pool of reused buffers (quatkit._pool). Fresh memory for them on every
+# call cost more than the sampling: 16 tracks of 1000 keys at 1024 times, given as
+# lists, 712 µs a call against 203 µs for the same keys packed by the caller, 247 µs
+# with reused buffers; 64 such tracks 2876 against 716 µs (AMD EPYC VM: the first write
+# to memory the allocator has just handed back to the system faults on every page).
+_SCRATCH = threading.local()
+
+
+def _scratch(name: str, shape: tuple, dtype) -> np.ndarray:
+    """An uninitialised array for this call only (see above)."""
+    dtype = np.dtype(dtype)
+    nbytes = int(np.prod(shape)) * dtype.itemsize
+    if nbytes >= MIN_BYTES:
+        return empty(shape, dtype)
+    buf = getattr(_SCRATCH, name, None)
+    if buf is None or buf.nbytes < nbytes:
+        buf = np.empty(max(1 << 16, 1 << (nbytes - 1).bit_length()), np.uint8)
+        setattr(_SCRATCH, name, buf)
+    return buf[:nbytes].view(dtype).reshape(shape)
 
 
 def _track_of(off: np.ndarray, i) -> np.ndarray:

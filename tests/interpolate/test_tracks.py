@@ -417,3 +417,44 @@ def test_squad_tracks_of_keys_with_a_subnormal_squared_norm():
     at = np.linspace(-0.5, 3.5, 41)
     ref = qk.sample_tracks(keys[None], t, at, method="squad")
     same_rotation(qk.sample_tracks(1e-160 * keys[None], t, at, method="squad"), ref, 1e-15)
+
+
+def test_list_inputs_reuse_their_packing_buffers_without_mixing_calls():
+    # the packed copies of per-track keys and times are reused from call to call (and
+    # come from the pool when large): every call equals the packed form of its own
+    # input, across sizes, precisions and threads, and earlier results stay as they were
+    import threading
+
+    def case(seed, n_tracks, kmax, dtype):
+        keys, times = ragged(n_tracks, seed=seed, kmin=2, kmax=kmax, dtype=dtype)
+        at = np.linspace(-1, 6, 97)
+        off = np.concatenate([[0], np.cumsum([len(k) for k in keys])])
+        packed = qk.sample_tracks(np.concatenate(keys), np.concatenate(times), at, offsets=off)
+        return keys, times, at, packed
+
+    cases = [
+        case(30, 3, 5, np.float64),
+        case(31, 40, 400, np.float32),  # larger than the first: a new buffer
+        case(32, 2, 3, np.float64),  # smaller: a view of the last one
+        case(33, 300, 1200, np.float64),  # keys of more than 4 MiB: from the pool
+        case(34, 5, 9, np.float32),
+    ]
+    results = [qk.sample_tracks(k, t, at) for k, t, at, _ in cases]
+    for (_, _, _, packed), got in zip(cases, results):
+        np.testing.assert_array_equal(got, packed)
+    errors = []
+
+    def worker(i):
+        try:
+            for _ in range(5):
+                for k, t, at, packed in cases[i % 2 :: 2]:
+                    np.testing.assert_array_equal(qk.sample_tracks(k, t, at), packed)
+        except AssertionError as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=worker, args=(i,)) for i in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors
