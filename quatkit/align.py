@@ -108,7 +108,7 @@ def _align(a, b, weights, return_sensitivity: bool, strict: bool = False):
     c = u @ vh
     # the residuals themselves, not scipy's Σ w (|a|² + |b|²) - 2 Σ s: that difference
     # cancels for a good fit (relative errors up to 8.5e-10 in rssd for vectors of norm
-    # about 1 with noise 1e-3, against 1e-16 here); one more pass over the pairs
+    # about 1 with noise 1e-3, against at most 3e-13 here); one more pass over the pairs
     r = a2 - b2 @ c.T
     rssd = np.float64(np.sqrt(np.sum(w * np.einsum("ij,ij->i", r, r))))
     sens = None

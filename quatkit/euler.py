@@ -106,11 +106,11 @@ def from_euler(seq: str, angles, degrees: bool = False) -> np.ndarray:
     if n == 0:
         return o
     scale = math.pi / 180.0 if degrees else 1.0
-    a = a.reshape(-1, k)
+    rows = a.reshape(-1, k)
     if run(
-        _k.from_euler_c3 if k == 3 and a.flags.c_contiguous else _k.from_euler,
+        _k.from_euler_c3 if k == 3 and rows.flags.c_contiguous else _k.from_euler,
         n,
-        a,
+        rows,
         np.array(axes, np.int64),
         intrinsic,
         scale,

@@ -152,8 +152,8 @@ def _compile_on_own_chunk(dispatcher) -> None:
         def call(*args, **kws):
             if getattr(_COMPILING, "active", False):
                 return method(*args, **kws)
-            _COMPILING.active = True
             try:
+                _COMPILING.active = True
                 return _run_on_own_chunk(method, args, kws)
             finally:
                 _COMPILING.active = False

@@ -420,8 +420,8 @@ def from_matrix(m, out, flags, check, atol):
 
 # The conversions with a sine or an arc tangent run by blocks, as the Euler kernels do:
 # a scalar pass gathers each block's arguments into contiguous scratch arrays, one
-# vectorised pass (``sincos_into`` / ``atan2_into``, the same bits as ``sincos`` /
-# ``atan2``) takes the transcendental function of the whole block, and a last pass
+# vectorised pass (``sincos_into``, the same bits as ``sincos``; ``atan2_into``, within
+# 1 ulp as ``atan2``) takes the transcendental function of the whole block, and a last pass
 # assembles the results with selects. A call of ``sincos`` or ``atan2`` per element
 # kept the loop scalar.
 _BLOCK = 1024

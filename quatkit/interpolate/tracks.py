@@ -52,8 +52,10 @@ def _method_codes(method, n: int) -> np.ndarray:
     return codes
 
 
-def _pack(keys, times, offsets):
-    """Keys ``(N, 4)``, times ``(N,)`` float64 and offsets ``(T+1,)`` int64."""
+def _pack(keys, times, offsets, reuse: bool = False):
+    """Keys ``(N, 4)``, times ``(N,)`` float64 and offsets ``(T+1,)`` int64; per-track
+    arrays are packed into the thread's reused buffers when ``reuse`` (see
+    :func:`_scratch`)."""
     if offsets is not None:
         k = as_quat(keys, "keys")
         if k.ndim != 2:
@@ -118,8 +120,8 @@ def _pack(keys, times, offsets):
     off = np.zeros(len(ks) + 1, np.int64)
     np.cumsum([q.shape[0] for q in ks], out=off[1:])
     n = int(off[-1])
-    k = _scratch("keys", (n, 4), dt)
-    t = _scratch("times", (n,), F64)
+    k = _scratch("keys", (n, 4), dt) if reuse else empty((n, 4), dt)
+    t = _scratch("times", (n,), F64) if reuse else empty((n,), F64)
     if ks:
         np.concatenate(ks, out=k, casting="same_kind")
         np.concatenate(ts, out=t, casting="same_kind")
@@ -127,8 +129,9 @@ def _pack(keys, times, offsets):
 
 
 # The packed copies of per-track keys and times live only during the call: each thread
-# keeps its last ones (below the pool's threshold) for the next call, and larger ones
-# come from the pool of reused buffers (quatkit._pool). Fresh memory for them on every
+# keeps its largest ones below the pool's threshold (at most 4 MiB each, for the life of
+# the thread) for the next call, and larger ones come from the pool of reused buffers
+# (quatkit._pool). Fresh memory for them on every
 # call cost more than the sampling: 16 tracks of 1000 keys at 1024 times, given as
 # lists, 712 µs a call against 203 µs for the same keys packed by the caller, 247 µs
 # with reused buffers; 64 such tracks 2876 against 716 µs (AMD EPYC VM: the first write
@@ -265,7 +268,18 @@ def sample_tracks(
         raise ValueError(f"Expected `extrapolate` to be 'clamp' or 'error', got {extrapolate!r}.")
     if velocity not in _FRAMES:
         raise ValueError(f"Expected `velocity` to be None, 'world' or 'body', got {velocity!r}.")
-    k, t, off = _pack(keys, times, offsets)
+    # the thread's packing buffers serve one call at a time: a call made while they are
+    # in use (from the conversion of `at` or `method` of this one) packs into new memory
+    held = getattr(_SCRATCH, "held", False)
+    _SCRATCH.held = True
+    try:
+        return _sample(keys, times, at, method, extrapolate, offsets, velocity, not held)
+    finally:
+        _SCRATCH.held = held
+
+
+def _sample(keys, times, at, method, extrapolate, offsets, velocity, reuse: bool):
+    k, t, off = _pack(keys, times, offsets, reuse)
     nt = off.shape[0] - 1
     codes = _method_codes(method, nt)
     a = _sample_times(at, nt)

@@ -194,6 +194,14 @@ def test_nonfinite_vectors_refused(n):
 def test_nonfinite_other_arguments():
     with pytest.raises(ValueError, match=r"`angles` contains 1 element\(s\) with NaN"):
         qk.from_euler("xyz", [[0, np.nan, 0]])
+    # the index is the angle's place in the array as given, for every kernel variant
+    # (three contiguous angles, a strided view, one axis)
+    a = np.zeros((2, 3, 3))
+    a[1, 2, 0] = np.nan
+    for seq, angles, where in (("xyz", a, r"\(1, 2\)"), ("zyz", a[:, ::-1], r"\(1, 0\)"),
+                               ("z", a[..., 0], r"\(1, 2\)")):  # fmt: skip
+        with pytest.raises(ValueError, match=rf"`angles` .* \(first at index {where}\)"):
+            qk.from_euler(seq, angles)
     with pytest.raises(ValueError, match=r"`rotvec` contains 1 element\(s\) with NaN"):
         qk.from_rotvec([np.inf, 0, 0])
     with pytest.raises(ValueError, match=r"`t` contains 1 element\(s\) with NaN"):

@@ -427,7 +427,8 @@ def test_list_inputs_reuse_their_packing_buffers_without_mixing_calls():
 
     def case(seed, n_tracks, kmax, dtype):
         keys, times = ragged(n_tracks, seed=seed, kmin=2, kmax=kmax, dtype=dtype)
-        at = np.linspace(-1, 6, 97)
+        # samples over every key of every track (each track's times start near 0)
+        at = np.linspace(-1.0, max(float(t[-1]) for t in times) + 1.0, 997)
         off = np.concatenate([[0], np.cumsum([len(k) for k in keys])])
         packed = qk.sample_tracks(np.concatenate(keys), np.concatenate(times), at, offsets=off)
         return keys, times, at, packed
@@ -449,7 +450,7 @@ def test_list_inputs_reuse_their_packing_buffers_without_mixing_calls():
             for _ in range(5):
                 for k, t, at, packed in cases[i % 2 :: 2]:
                     np.testing.assert_array_equal(qk.sample_tracks(k, t, at), packed)
-        except AssertionError as e:  # pragma: no cover - reported below
+        except Exception as e:  # pragma: no cover - reported below
             errors.append(e)
 
     threads = [threading.Thread(target=worker, args=(i,)) for i in range(4)]
@@ -458,3 +459,21 @@ def test_list_inputs_reuse_their_packing_buffers_without_mixing_calls():
     for th in threads:
         th.join()
     assert not errors
+
+
+def test_a_call_made_while_the_packing_buffers_are_in_use_packs_elsewhere():
+    # converting `at` may run any code, another sample_tracks call included: it must
+    # not write over the packed keys and times of the call that converts it
+    keys, times = ragged(3, seed=35, kmin=3)
+    other, other_times = ragged(4, seed=36, kmin=5)
+    at = np.linspace(-0.5, 5.0, 41)
+    inner = []
+
+    class Lazy:
+        def __array__(self, dtype=None, copy=None):
+            inner.append(qk.sample_tracks(other, other_times, at))
+            return at if dtype is None else at.astype(dtype)
+
+    got = qk.sample_tracks(keys, times, Lazy())
+    np.testing.assert_array_equal(got, qk.sample_tracks(keys, times, at))
+    np.testing.assert_array_equal(inner[0], qk.sample_tracks(other, other_times, at))
