@@ -36,7 +36,7 @@ import numpy as np
 from ._dispatch import rows, run
 from ._kernels import rigid as _k
 from ._pool import empty
-from ._validate import F32, F64, as_float, as_last, raise_nonfinite, shape_text
+from ._validate import F32, F64, as_float, as_last, raise_nonfinite, readonly, shape_text
 
 __all__ = [
     "compose",
@@ -154,7 +154,7 @@ def _apply(q, t, v, inverse=False):
 
 def _matrix3(q: np.ndarray) -> np.ndarray:
     m = np.empty((1, 4, 4))
-    run(_k.to_matrix, 1, q.reshape(1, 4), np.zeros((1, 3)), m)
+    run(_k.to_matrix, 1, readonly(q.reshape(1, 4)), readonly(np.zeros((1, 3))), m)
     return np.ascontiguousarray(m[0, :3, :3])
 
 
@@ -162,7 +162,10 @@ def _to_matrix(q, t):
     out = empty(q.shape[:-1] + (4, 4), _dtype(q, t))
     n = q.size // 4
     if n:
-        run(_k.to_matrix, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 4, 4))
+        # read-only views however the pair came (a broadcast copy or the caller's
+        # arrays): one kernel specialisation per precision
+        qr, tr = readonly(q.reshape(-1, 4)), readonly(t.reshape(-1, 3))
+        run(_k.to_matrix, n, qr, tr, out.reshape(-1, 4, 4))
     return out
 
 

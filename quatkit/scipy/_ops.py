@@ -196,7 +196,9 @@ def from_euler(angles: np.ndarray, axes: np.ndarray, intrinsic: bool, scale: flo
     if n:
         a = angles.reshape(-1, k)
         kernel = _ke.from_euler_c3 if k == 3 and a.flags.c_contiguous else _ke.from_euler
-        run(kernel, n, a, axes, intrinsic, scale, _rows(out, 4))
+        # the axes as quatkit.from_euler passes them (a writable int64 array): one
+        # kernel specialisation serves both layers
+        run(kernel, n, a, np.array(axes, np.int64), intrinsic, scale, _rows(out, 4))
     return out
 
 
