@@ -65,13 +65,15 @@ _ONE_MIN = 16
 
 
 def _rows(a: np.ndarray, bshape: tuple, core: int) -> np.ndarray:
-    """``a`` broadcast to ``bshape`` as a 2-D ``(n or 1, core)`` array (a single element
-    stays one row: the kernels broadcast it)."""
+    """``a`` broadcast to ``bshape`` as a read-only 2-D ``(n or 1, core)`` array (a single
+    element stays one row: the kernels broadcast it). Read-only however it came (a
+    broadcast view is, the caller's array may not be): one kernel specialisation for
+    both."""
     if a.shape[:-1] == bshape:
-        return a.reshape(-1, core)
+        return readonly(a.reshape(-1, core))
     if a.size == core:
-        return a.reshape(1, core)
-    return np.broadcast_to(a, bshape + (core,)).reshape(-1, core)
+        return readonly(a.reshape(1, core))
+    return readonly(np.broadcast_to(a, bshape + (core,)).reshape(-1, core))
 
 
 def _bshape(*shapes: tuple) -> tuple:
@@ -123,8 +125,8 @@ def _inverse(q, t):
     to = empty(t.shape, t.dtype)
     n = q.size // 4
     if n:
-        run(_k.inverse, n, q.reshape(-1, 4), t.reshape(-1, 3), qo.reshape(-1, 4),
-             to.reshape(-1, 3))  # fmt: skip
+        run(_k.inverse, n, readonly(q.reshape(-1, 4)), readonly(t.reshape(-1, 3)),
+            qo.reshape(-1, 4), to.reshape(-1, 3))  # fmt: skip
     return qo, to
 
 
@@ -182,7 +184,8 @@ def _to_exp_coords(q, t):
     out = empty(q.shape[:-1] + (6,), _dtype(q, t))
     n = q.size // 4
     if n:
-        run(_k.to_exp_coords, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 6))
+        qr, tr = readonly(q.reshape(-1, 4)), readonly(t.reshape(-1, 3))
+        run(_k.to_exp_coords, n, qr, tr, out.reshape(-1, 6))
     return out
 
 
@@ -190,8 +193,8 @@ def _to_dual_quat(q, t, scalar_first=False):
     out = empty(q.shape[:-1] + (8,), _dtype(q, t))
     n = q.size // 4
     if n:
-        run(_k.to_dual_quat, n, q.reshape(-1, 4), t.reshape(-1, 3), out.reshape(-1, 8),
-             bool(scalar_first))  # fmt: skip
+        run(_k.to_dual_quat, n, readonly(q.reshape(-1, 4)), readonly(t.reshape(-1, 3)),
+            out.reshape(-1, 8), bool(scalar_first))  # fmt: skip
     return out
 
 
