@@ -21,6 +21,7 @@ import numpy as np
 from ._kernels import _store
 from ._kernels._jit import PARALLEL_THRESHOLD
 from ._kernels._store import stream_flag
+from ._kernels.threads import SCAN_MIN, limited, spare_threads
 from ._pool import MIN_BYTES, empty
 from ._validate import (
     F32,
@@ -55,8 +56,18 @@ def variant(kernel, work: int, parts: int = 2, threads: bool = True):
     threaded from the threshold on, serial below it, when the work is in fewer than two
     independent ``parts``, or when the caller must not start threads."""
     if threads and parts >= 2 and work >= PARALLEL_THRESHOLD:
-        return kernel.parallel
+        return _threaded(kernel.parallel, work)
     return kernel.serial
+
+
+def _threaded(k, work: int):
+    """The threaded variant ``k``, with fewer threads for this call when a large call
+    would share cores with other running threads of the process (:mod:`._kernels.threads`)."""
+    if work >= SCAN_MIN:
+        n = spare_threads(work)
+        if n is not None:
+            return limited(k, n)
+    return k
 
 
 def run(kernel, n: int, *args, cost: int = 1, parts: int = 2, threads: bool = True):
@@ -104,7 +115,7 @@ def rows(
             # threaded as variant() decides, written out: this runs on every call from
             # 64 rows on, and each Python step here is ~0.1 us of a 3 us call at 10**3
             k = (
-                twin.kernel.parallel
+                _threaded(twin.kernel.parallel, n * cost)
                 if n * cost >= PARALLEL_THRESHOLD and n >= 2 * twin.chunk
                 else twin.kernel.serial
             )
@@ -120,7 +131,7 @@ def rows(
             if nt or not twin.stream_only:
                 return k(*lead, *fi, fo, *extra, nt)
     if threads and n * cost >= PARALLEL_THRESHOLD:
-        return kernel.parallel(*lead, *inputs, out, *extra)
+        return _threaded(kernel.parallel, n * cost)(*lead, *inputs, out, *extra)
     return kernel.serial(*lead, *inputs, out, *extra)
 
 

@@ -281,6 +281,9 @@ def _warmup(dtype: np.dtype, n: int) -> None:
     serial variants for small ``n``, the threaded ones from the threshold on)."""
     q = random(n, rng=0, dtype=dtype)
     p = random(n, rng=1, dtype=dtype)
+    from ._kernels import threads
+
+    threads.warm()  # the thread-id kernel of the dispatch layer's contention check
     multiply(q, p)
     conjugate(q)
     inverse(q)
