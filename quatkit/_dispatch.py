@@ -51,12 +51,14 @@ __all__ = [
 ]
 
 
-def variant(kernel, work: int, parts: int = 2, threads: bool = True):
+def variant(kernel, work: int, parts: int = 2, threads: bool = True, share: bool = True):
     """The compiled variant of ``kernel`` for ``work`` (elements × relative cost):
     threaded from the threshold on, serial below it, when the work is in fewer than two
-    independent ``parts``, or when the caller must not start threads."""
+    independent ``parts``, or when the caller must not start threads. ``share``: a
+    threaded call leaves the cores that other running threads of the process use
+    (:func:`_threaded`); False for a variant kept for many calls (a measurement)."""
     if threads and parts >= 2 and work >= PARALLEL_THRESHOLD:
-        return _threaded(kernel.parallel, work)
+        return _threaded(kernel.parallel, work) if share else kernel.parallel
     return kernel.serial
 
 

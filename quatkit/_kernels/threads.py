@@ -13,9 +13,12 @@ thread of this process (Linux: ``/proc/self/task/<tid>/stat``, one ``pread`` of 
 open file each, ~4 µs) is read, and if some are running (state ``R``) the call gets
 ``cores - running`` threads (at least one; never more than numba's current count).
 numba's own worker threads are left out: their ids come from a kernel that reports
-the thread id of each iteration (:func:`worker_ids`), since OpenMP's
-workers spin for a while after each call too. Nothing changes where this cannot be
-done (another OS, no ``gettid``, numba's TBB layer, whose workers come and go), and
+the thread id of each iteration (:func:`worker_ids`), run once for each calling thread
+and thread count (OpenMP gives each calling thread a team of its own, and its workers
+spin for a while after each call too); a thread count the user lowered starts no
+worker. An answer is kept for 2 ms per calling thread. Nothing changes where this
+cannot be done (another OS, no ``gettid``, numba's TBB layer, whose workers come and
+go, a process with more than :data:`_MAX_OTHERS` other threads), and
 ``QUATKIT_CONTENTION=0`` turns it off.
 
 The thread ids come from :func:`worker_ids`, whose ``gettid`` is declared by name in
@@ -86,10 +89,18 @@ _ON = sys.platform.startswith("linux") and os.environ.get(
     "QUATKIT_CONTENTION", "1"
 ).strip().lower() not in ("0", "false", "no", "off")
 _lock = threading.Lock()
+# most other threads whose states are read: beyond, the check is off for the process
+# (the reads would cost more than they save, and each keeps a file open)
+_MAX_OTHERS = 32
 _state: dict = {
-    "pid": None, "own": frozenset(), "fds": {}, "listed": 0.0, "cpus": 1,
-    "asked": -1.0, "running": 0,
-}  # fmt: skip
+    "pid": None,  # the process the ids below belong to
+    "own": set(),  # numba's workers (of every calling thread's team)
+    "teams": {},  # calling thread id -> the team size its workers were found for
+    "fds": {},  # other thread id -> its open stat file
+    "listed": 0.0,
+    "cpus": 1,
+    "answers": {},  # calling thread id -> (time, running others)
+}
 
 
 def _after_fork() -> None:  # a lock held by another thread at fork() stays held in the child
@@ -112,36 +123,43 @@ def _close_all() -> None:
     _state["fds"] = {}
 
 
-def _discover() -> bool:
-    """numba's worker thread ids for this process (again after a fork)."""
-    if not available():
-        return False
-    want = numba.config.NUMBA_NUM_THREADS
-    prev = numba.get_num_threads()
-    out = np.zeros(8 * want, np.int64)
-    numba.set_num_threads(want)
-    try:
-        team = worker_ids.parallel  # threaded whatever the size: every worker runs
-        team(out)
-    finally:
-        numba.set_num_threads(prev)
-    if numba.threading_layer() == "tbb":  # its workers are not a fixed set
-        return False
+def _reset() -> None:
+    """A new process (or the first call): nothing known yet."""
     _close_all()
-    _state["own"] = frozenset(int(t) for t in out)
-    _state["pid"] = os.getpid()
-    _state["listed"] = 0.0
+    _state.update(pid=os.getpid(), own=set(), teams={}, listed=0.0, answers={})
     try:
         _state["cpus"] = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         _state["cpus"] = os.cpu_count() or 1
+
+
+def _learn_team(me: int, size: int) -> bool:
+    """The ids of the workers that run this thread's threaded calls at its current
+    thread count (OpenMP gives each calling thread a team of its own; a team grows
+    when the count is raised). False where the ids cannot be told."""
+    out = np.zeros(8 * size, np.int64)
+    team = worker_ids.parallel  # threaded whatever the size: every worker runs
+    team(out)
+    if numba.threading_layer() == "tbb":  # its workers are not a fixed set
+        return False
+    ids = {int(t) for t in out} - {me}  # (the caller itself may be running another time)
+    _state["own"] |= ids
+    _state["teams"][me] = size
+    for tid in ids:  # a worker listed before it was known
+        fd = _state["fds"].pop(tid, None)
+        if fd is not None:
+            os.close(fd)
     return True
 
 
-def _relist(now: float) -> None:
+def _relist(now: float) -> bool:
     """Open the stat file of each thread that is not numba's, close those of threads
-    that have ended."""
-    tids = {int(t) for t in os.listdir("/proc/self/task")} - _state["own"]
+    that have ended; False when there are more than :data:`_MAX_OTHERS`."""
+    alive = {int(t) for t in os.listdir("/proc/self/task")}
+    for key in ("teams", "answers"):  # callers that have ended
+        for tid in [t for t in _state[key] if t not in alive]:
+            del _state[key][tid]
+    tids = alive - _state["own"]
     fds = _state["fds"]
     for tid in list(fds):
         if tid not in tids:
@@ -149,12 +167,16 @@ def _relist(now: float) -> None:
                 os.close(fds.pop(tid))
             except OSError:
                 pass
+    _state["listed"] = now
+    if len(tids) > _MAX_OTHERS:
+        _close_all()
+        return False
     for tid in tids - fds.keys():
         try:
             fds[tid] = os.open(f"/proc/self/task/{tid}/stat", os.O_RDONLY)
         except OSError:  # it ended meanwhile
             pass
-    _state["listed"] = now
+    return True
 
 
 def spare_threads(work: int) -> int | None:
@@ -162,24 +184,31 @@ def spare_threads(work: int) -> int | None:
     process are running now and numba's current count would oversubscribe the cores;
     None to run as usual."""
     global _ON
-    if not _ON:
+    if not _ON or work < SCAN_MIN:
         return None
+    have = numba.get_num_threads()
+    if have < 2:
+        return None
+    me = threading.get_native_id()
     try:
         with _lock:
-            if _state["pid"] != os.getpid() and not _discover():
+            if _state["pid"] != os.getpid():
+                if not available():
+                    _ON = False
+                    return None
+                _reset()
+            if _state["teams"].get(me, 0) < have and not _learn_team(me, have):
                 _ON = False
                 return None
             now = time.monotonic()
-            if now - _state["asked"] < _KEEP:
-                running = _state["running"]
+            kept = _state["answers"].get(me)
+            if kept is not None and now - kept[0] < _KEEP:
+                running = kept[1]
             else:
-                if now - _state["listed"] > _RELIST:
-                    _relist(now)
-                fds = _state["fds"]
-                if work < SCAN_MIN * max(1, len(fds) // 2):  # the reads would cost too much
+                if now - _state["listed"] > _RELIST and not _relist(now):
                     return None
-                me = threading.get_native_id()
                 running = 0
+                fds = _state["fds"]
                 for tid, fd in list(fds.items()):
                     if tid == me:
                         continue
@@ -190,14 +219,13 @@ def spare_threads(work: int) -> int | None:
                         continue
                     i = s.rfind(b")")
                     running += 1 if i > 0 and s[i + 2 : i + 3] == b"R" else 0
-                _state["asked"], _state["running"] = now, running
+                _state["answers"][me] = (now, running)
             cpus = _state["cpus"]
     except Exception:  # no /proc, no permission: leave the calls as they are
         _ON = False
         return None
     if not running:
         return None
-    have = numba.get_num_threads()
     n = max(1, min(have, cpus - running))
     return n if n < have else None
 

@@ -59,7 +59,8 @@ def measure_bandwidth(mib: int = 128, repeat: int = 5) -> Bandwidth:
     a = np.empty(n)
     b = np.empty(n)
     c = np.empty(n)
-    copy, triad = variant(_k.copy, n), variant(_k.triad, n)  # threaded: n is large
+    # threaded (n is large), with every thread whatever else runs at this moment
+    copy, triad = variant(_k.copy, n, share=False), variant(_k.triad, n, share=False)
     # untimed passes: compile (or load) the kernels and fault every page in
     a.fill(1.0)
     c.fill(2.0)
