@@ -16,7 +16,7 @@ numba's own worker threads are left out: their ids come from a kernel that repor
 the thread id of each iteration (:func:`worker_ids`), run once for each calling thread
 and thread count (OpenMP gives each calling thread a team of its own, and its workers
 spin for a while after each call too); a thread count the user lowered starts no
-worker. An answer is kept for 2 ms per calling thread. Nothing changes where this
+worker. An answer is kept for 10 ms per calling thread. Nothing changes where this
 cannot be done (another OS, no ``gettid``, numba's TBB layer, whose workers come and
 go, a process with more than :data:`_MAX_OTHERS` other threads), and
 ``QUATKIT_CONTENTION=0`` turns it off.
@@ -82,9 +82,11 @@ def worker_ids(out):
 
 SCAN_MIN = 1 << 19  # work (elements x relative cost) from which a threaded call checks
 _RELIST = 0.25  # seconds between listings of the process's threads (new BLAS pools)
-# seconds an answer is kept: a tight loop of large calls reads the threads' states once
-# per few calls, and OpenBLAS's threads spin for 0.1-0.2 s after each of its calls
-_KEEP = 0.002
+# seconds an answer is kept (per calling thread): the reads take ~11 µs in a loop of
+# checks but ~42 µs right after a threaded call, while numba's workers still spin (AMD
+# EPYC VM), so a loop of large calls reads once per several calls; OpenBLAS's threads
+# spin for 0.1-0.2 s after each of its calls, far longer
+_KEEP = 0.01
 _ON = sys.platform.startswith("linux") and os.environ.get(
     "QUATKIT_CONTENTION", "1"
 ).strip().lower() not in ("0", "false", "no", "off")
@@ -108,6 +110,7 @@ def _after_fork() -> None:  # a lock held by another thread at fork() stays held
     _lock = threading.Lock()
     _close_all()  # (the child's copies of files that name the parent's threads)
     _state["pid"] = None  # the child's thread ids are found again
+    _state["answers"] = {}
 
 
 if hasattr(os, "register_at_fork"):
@@ -186,10 +189,14 @@ def spare_threads(work: int) -> int | None:
     global _ON
     if not _ON or work < SCAN_MIN:
         return None
+    me = threading.get_native_id()
+    kept = _state["answers"].get(me)
+    if kept is not None and kept[1] == 0 and time.monotonic() - kept[0] < _KEEP:
+        return None  # the common case first, without the lock (right after a threaded
+        # call, while numba's workers spin, this process's Python runs slower)
     have = numba.get_num_threads()
     if have < 2:
         return None
-    me = threading.get_native_id()
     try:
         with _lock:
             if _state["pid"] != os.getpid():
