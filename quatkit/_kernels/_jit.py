@@ -131,7 +131,7 @@ def _run_on_own_chunk(fn, args, kws):
 # a chunk boundary, every call across it maps a new chunk and every return unmaps it.
 # A compile nested in another one (a helper compiled while its caller is typed) hit this
 # for `to_rotvec`'s first call: 113 000 mmap/munmap pairs of 16 KiB, 0.8 s of system
-# time in a 2.3 s first call (AMD EPYC; strace -c). A compile therefore starts in a frame
+# time in a 2.3 s first call (AMD EPYC Zen 5; strace -c). A compile therefore starts in a frame
 # whose evaluation stack is declared (never used) larger than 2 MiB: the interpreter
 # gives that frame a chunk of its own of 4 MiB, and the frames of the compile that
 # follow fit in the ~2 MiB left of it, away from any boundary. The chunk is mapped and

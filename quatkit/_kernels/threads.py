@@ -78,21 +78,20 @@ def worker_ids(out):
     return 0
 
 
-
-
 SCAN_MIN = 1 << 19  # work (elements x relative cost) from which a threaded call checks
 _RELIST = 0.25  # seconds between listings of the process's threads (new BLAS pools)
 # seconds an answer is kept (per calling thread): the reads take ~11 µs in a loop of
 # checks but ~42 µs right after a threaded call, while numba's workers still spin (AMD
-# EPYC VM), so a loop of large calls reads once per several calls; OpenBLAS's threads
+# EPYC Zen 5 VM), so a loop of large calls reads once per several calls; OpenBLAS's threads
 # spin for 0.1-0.2 s after each of its calls, far longer
 _KEEP = 0.01
 _ON = sys.platform.startswith("linux") and os.environ.get(
     "QUATKIT_CONTENTION", "1"
 ).strip().lower() not in ("0", "false", "no", "off")
 _lock = threading.Lock()
-# most other threads whose states are read: beyond, the check is off for the process
-# (the reads would cost more than they save, and each keeps a file open)
+# most other threads whose states are read: with more, none is read until a later
+# listing (every _RELIST seconds) finds fewer (the reads would cost more than they
+# save, and each keeps a file open)
 _MAX_OTHERS = 32
 _state: dict = {
     "pid": None,  # the process the ids below belong to
