@@ -131,11 +131,11 @@ def _pack(keys, times, offsets, reuse: bool = False):
 # The packed copies of per-track keys and times live only during the call: each thread
 # keeps its largest ones below the pool's threshold (at most 4 MiB each, for the life of
 # the thread) for the next call, and larger ones come from the pool of reused buffers
-# (quatkit._pool). Fresh memory for them on every
-# call cost more than the sampling: 16 tracks of 1000 keys at 1024 times, given as
-# lists, 712 µs a call against 203 µs for the same keys packed by the caller, 247 µs
-# with reused buffers; 64 such tracks 2876 against 716 µs (AMD EPYC VM: the first write
-# to memory the allocator has just handed back to the system faults on every page).
+# (quatkit._pool). Fresh memory for them on every call cost more than the sampling: 16
+# tracks of 1000 keys at 1024 times, given as lists, 712 µs a call against 203 µs for
+# the same keys packed by the caller, 247-298 µs with reused buffers; 64 such tracks
+# 2876 -> 1061 against 716 µs (AMD EPYC Zen 5 VM: the first write to memory the
+# allocator has just handed back to the system faults on every page).
 _SCRATCH = threading.local()
 
 
@@ -367,7 +367,9 @@ def _sample(keys, times, at, method, extrapolate, offsets, velocity, reuse: bool
     return (q, w) if velocity else q
 
 
-def _direct_keys(k: np.ndarray, t: np.ndarray, off: np.ndarray, codes, squad: bool):
+def _direct_keys(
+    k: np.ndarray, t: np.ndarray, off: np.ndarray, codes, squad: bool, normalised: bool = False
+):
     """The keys and control points the direct sampler reads, as read-only views (one
     kernel specialisation serves every input): the keys themselves and no control
     points, or for a call with squad tracks the unit keys and control points of
@@ -383,7 +385,9 @@ def _direct_keys(k: np.ndarray, t: np.ndarray, off: np.ndarray, codes, squad: bo
            cost=COST_HEAVY, parts=-(-n // _k.KEY_CHUNK)):  # fmt: skip
         # zero, not finite, or a squared norm that is zero or overflows: refused, or
         # normalised first (then no key is bad)
-        return _direct_keys(_rotation_keys(k, off), t, off, codes, squad)
+        if normalised:
+            raise RuntimeError("sample_tracks: normalised keys were refused")
+        return _direct_keys(_rotation_keys(k, off), t, off, codes, squad, True)
     return readonly(kq), readonly(ctrl)
 
 
