@@ -315,7 +315,7 @@ def _sample(keys, times, at, method, extrapolate, offsets, velocity, reuse: bool
                 kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts
             )
         if badk:  # (unit keys)
-            raise RuntimeError("sample_tracks: normalised keys were refused")
+            raise _refused_after_normalising()
         if redo and not bad:  # unit keys, fractions in [0, 1]: an overflow
             _raise_span(t, off)
         if bad:
@@ -339,7 +339,7 @@ def _sample(keys, times, at, method, extrapolate, offsets, velocity, reuse: bool
         ):
             break
         if attempt:  # (unit keys)
-            raise RuntimeError("sample_tracks: normalised keys were refused")
+            raise _refused_after_normalising()
         # keys that are not rotations are refused; finite keys whose squared norm is
         # subnormal or overflows are normalised first, and the keys prepared again
         k = readonly(_rotation_keys(k, off))
@@ -386,9 +386,14 @@ def _direct_keys(
         # zero, not finite, or a squared norm that is zero or overflows: refused, or
         # normalised first (then no key is bad)
         if normalised:
-            raise RuntimeError("sample_tracks: normalised keys were refused")
+            raise _refused_after_normalising()
         return _direct_keys(_rotation_keys(k, off), t, off, codes, squad, True)
     return readonly(kq), readonly(ctrl)
+
+
+def _refused_after_normalising() -> RuntimeError:
+    """A kernel refused keys that were normalised for it: a bug, not bad input."""
+    return RuntimeError("sample_tracks: normalised keys were refused")
 
 
 def _near_unit_keys(k: np.ndarray) -> np.ndarray:
