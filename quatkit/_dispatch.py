@@ -7,7 +7,8 @@ Every public function validates its input (:mod:`quatkit._validate`), then hands
   cost) against :data:`~quatkit._kernels._jit.PARALLEL_THRESHOLD`, and serial where the
   work cannot be split or the caller runs on a worker thread (``threads=False``);
 - flat or 2-D: :func:`rows` uses a kernel's :class:`~quatkit._kernels._jit.FlatTwin`
-  for full C-contiguous batches;
+  for full C-contiguous batches (through :func:`flat_rows`, which the cheap paths of the
+  common calls also call straight away);
 - plain or non-temporal stores: :func:`stream`, by the size of the result and its
   placement against the inputs (:func:`quatkit._kernels._store.stream_flag`).
 
@@ -41,6 +42,7 @@ __all__ = [
     "variant",
     "run",
     "rows",
+    "flat_rows",
     "rows2",
     "small_rows",
     "stream",
@@ -109,32 +111,41 @@ def rows(
         and out.shape[0] == n
         and out.flags.c_contiguous
     ):
+        fi = []
         for a in inputs:
             if a.shape[0] != n or not a.flags.c_contiguous:
                 break
+            fi.append(a.ravel())  # a view: the array is C-contiguous
         else:  # every input full: the flat twin
-            fo = out.reshape(-1)
-            # threaded as variant() decides, written out: this runs on every call from
-            # 64 rows on, and each Python step here is ~0.1 us of a 3 us call at 10**3
-            k = (
-                _threaded(twin.kernel.parallel, n * cost)
-                if n * cost >= PARALLEL_THRESHOLD and n >= 2 * twin.chunk
-                else twin.kernel.serial
-            )
-            if len(inputs) == 1:
-                fi = (inputs[0].reshape(-1),)
-            else:
-                fi = [a.reshape(-1) for a in inputs]
-            if not twin.streams:
-                return k(*lead, *fi, fo, *extra)
-            # the size test first (cheap); _store.STREAM_BYTES is read at call time
-            # (warmup sets it)
-            nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
-            if nt or not twin.stream_only:
-                return k(*lead, *fi, fo, *extra, nt)
+            bad = flat_rows(twin, n, cost, fi, out.ravel(), extra, lead)
+            if bad is not None:
+                return bad
     if threads and n * cost >= PARALLEL_THRESHOLD:
         return _threaded(kernel.parallel, n * cost)(*lead, *inputs, out, *extra)
     return kernel.serial(*lead, *inputs, out, *extra)
+
+
+def flat_rows(twin, n: int, cost: int, fi, fo: np.ndarray, extra: tuple = (), lead: tuple = ()):
+    """The flat twin ``twin`` over the flat views ``fi`` (of full C-contiguous inputs)
+    into ``fo``, threaded as :func:`variant` decides: what the twin returns, or None
+    where it does not apply (a twin used only for streamed results, when this one is
+    not streamed). Every call of 64 rows and more runs this code, and each Python step
+    in it is ~0.05 us of a 4 us call at 10**3 rows on the AMD EPYC (Zen 3): it is
+    written for that."""
+    work = n * cost
+    k = (
+        twin.serial
+        if work < PARALLEL_THRESHOLD or n < twin.threaded_from
+        else _threaded(twin.parallel, work)
+    )
+    if not twin.streams:
+        return k(*lead, *fi, fo, *extra)
+    # the size test first (cheap); _store.STREAM_BYTES is read at call time (warmup
+    # sets it)
+    nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
+    if nt or not twin.stream_only:
+        return k(*lead, *fi, fo, *extra, nt)
+    return None
 
 
 def small_rows(kernel) -> tuple:
@@ -158,6 +169,18 @@ def rows2(kernel):
     def call(n: int, a: np.ndarray, b: np.ndarray, out: np.ndarray, *extra):
         if n < below:
             return serial(a, b, out, *extra)
+        if (
+            twin is not None
+            and a.shape[0] == n
+            and b.shape[0] == n
+            and out.shape[0] == n
+            and a.flags.c_contiguous
+            and b.flags.c_contiguous
+            and out.flags.c_contiguous
+        ):  # rows, written out for full batches
+            bad = flat_rows(twin, n, 1, (a.ravel(), b.ravel()), out.ravel(), extra)
+            if bad is not None:
+                return bad
         return rows(kernel, n, (a, b), out, *extra)
 
     return call
@@ -182,7 +205,16 @@ def run_unary(
         if (dt is F64 or dt is F32) and len(sh) == 2 and sh[1] == cin:
             n = sh[0]
             o = (empty if n >= _POOL_ROWS else np.empty)((n,) + cout, dt)
-            if n and rows(kernel, n, (q,), o, *extra):
+            if n == 0:
+                return o
+            twin = kernel.flat  # rows, written out for the common call
+            if twin is not None and n >= twin.min_rows and q.flags.c_contiguous:
+                bad = flat_rows(twin, n, 1, (q.ravel(),), o.ravel(), extra)
+                if bad is None:
+                    bad = rows(kernel, n, (q,), o, *extra)
+            else:
+                bad = rows(kernel, n, (q,), o, *extra)
+            if bad:
                 _report(q, name, cin, need)
                 raise ValueError(f"`{name}` contains invalid values.")  # pragma: no cover
             return o
@@ -277,9 +309,20 @@ def run_binary(
         if fp is not None:
             a2, b2, o, o2, n = fp
             if n:
-                twin = kernel.flat  # rows2, written out: one-element calls are this code
-                if n < PARALLEL_THRESHOLD and (twin is None or n < twin.min_rows):
-                    bad = kernel.serial(a2, b2, o2, *extra)
+                # rows2 and rows, written out: the common calls are this code
+                twin = kernel.flat
+                if twin is None or n < twin.min_rows:
+                    bad = (
+                        kernel.serial(a2, b2, o2, *extra)
+                        if n < PARALLEL_THRESHOLD
+                        else rows(kernel, n, (a2, b2), o2, *extra)
+                    )
+                elif a2 is a and b2 is b and a.flags.c_contiguous and b.flags.c_contiguous:
+                    # two full batches (fast_pair returns a 2-D input itself) into the
+                    # fresh C-contiguous result
+                    bad = flat_rows(twin, n, 1, (a.ravel(), b.ravel()), o2.ravel(), extra)
+                    if bad is None:
+                        bad = rows(kernel, n, (a2, b2), o2, *extra)
                 else:
                     bad = rows(kernel, n, (a2, b2), o2, *extra)
                 if bad:

@@ -7,7 +7,17 @@ import sys
 
 import numpy as np
 
-from ._dispatch import fast_pair, rows, rows2, run, run_binary, run_unary, small_rows, stream
+from ._dispatch import (
+    fast_pair,
+    flat_rows,
+    rows,
+    rows2,
+    run,
+    run_binary,
+    run_unary,
+    small_rows,
+    stream,
+)
 from ._kernels import rotation as _k
 from ._pool import empty
 from ._validate import (
@@ -51,6 +61,7 @@ _rotate_small, _SMALL = small_rows(_k.rotate_paired)  # the one-element path, as
 # Below this many vectors a single quaternion goes through the paired kernel: building
 # its matrix first costs more than it saves.
 _ONE_MIN = 16
+_ONE_TWIN = _k.rotate_one.flat  # for _dispatch.flat_rows
 
 
 def _deg(degrees) -> float:
@@ -94,7 +105,7 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
         if fp is not None:
             q2, v2, o, o2, n = fp
             if q2 is not q and n >= _ONE_MIN:  # one quaternion, many vectors
-                _rotate(q2, v2, o2, n, True, inverse, q, v)
+                _rotate(q, v2, o2, n, True, inverse, q, v)  # q: its 4 values
             elif n and (
                 _rotate_small(q2, v2, o2, -1.0 if inverse else 1.0)
                 if n < _SMALL
@@ -129,8 +140,15 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         if inverse:  # C order, as without inverse: one kernel specialisation for both
             m = np.ascontiguousarray(m.T)
         z = _k.NO_SHIFT
+        st = stream(out, (v,))
+        lead = (m, z, z, False)
         # ``v`` read-only, as the point-cloud paths pass it: one specialisation for both
-        if rows(_k.rotate_one, n, (readonly(v),), out, stream(out, (v,)), lead=(m, z, z, False)):
+        if n >= _ONE_TWIN.min_rows and v.flags.c_contiguous and out.flags.c_contiguous:
+            # rows, written out for the common call (~1 us of a 7 us call at 10**3)
+            bad = flat_rows(_ONE_TWIN, n, 1, (readonly(v.ravel()),), out.ravel(), (st,), lead)
+        else:
+            bad = rows(_k.rotate_one, n, (readonly(v),), out, st, lead=lead)
+        if bad:
             raise_nonfinite(vr, "v")
         return
     sign = -1.0 if inverse else 1.0
@@ -144,7 +162,7 @@ def _one_matrix(q: np.ndarray, dt, qr=None) -> np.ndarray:
     (:func:`quatkit._kernels.rotation.one_matrix`: norms far from 1 rescaled exactly).
     A bad ``q`` is named in the shape of ``qr``, the caller's array."""
     m = np.empty((3, 3), dt)
-    if _k.one_matrix(q.reshape(4), m):
+    if _k.one_matrix(q if q.shape == (4,) else q.reshape(4), m):
         raise_bad_quat(q if qr is None else qr, "q")
     return m
 

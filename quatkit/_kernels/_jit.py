@@ -281,7 +281,8 @@ class FlatTwin:
     units runs serial, whatever its cost: one thread would do all of it).
     """
 
-    __slots__ = ("kernel", "min_rows", "stream_only", "streams", "chunk")
+    __slots__ = ("kernel", "min_rows", "stream_only", "streams", "chunk", "serial", "parallel",
+                 "threaded_from")  # fmt: skip
 
     def __init__(self, kernel, min_rows: int, stream_only: bool, streams: bool, chunk: int):
         self.kernel = kernel
@@ -289,6 +290,12 @@ class FlatTwin:
         self.stream_only = stream_only
         self.streams = streams
         self.chunk = chunk
+        # read on every call of the dispatch's flat path (each attribute read there is
+        # ~0.05 us of a 4 us call at 10**3 rows): the variants, and the fewest rows that
+        # run threaded (two units of the threaded loop)
+        self.serial = kernel.serial
+        self.parallel = kernel.parallel
+        self.threaded_from = 2 * chunk
 
 
 def flat_twin(

@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 
-from .._dispatch import rows, run
+from .._dispatch import flat_rows, rows, run
 from .._kernels.interpolate import elementwise as _k
-from .._pool import empty
+from .._pool import MIN_BYTES, empty
 from .._validate import (
     F32,
     F64,
@@ -34,6 +34,9 @@ __all__ = ["slerp", "nlerp", "squad", "squad_controls", "unflip"]
 # much per element, so its kernels go parallel on batches that much smaller.
 COST_SLERP = 8
 COST_HEAVY = 32
+# below this many elements no result of the cheap path (a float64 quaternion, 32 bytes,
+# each) reaches the pool's size: np.empty straight away, without the pool's call
+_POOL_ROWS = MIN_BYTES // 32
 
 
 def spread(a: np.ndarray, bshape: tuple, dt: np.dtype, core: int) -> np.ndarray:
@@ -109,12 +112,15 @@ def _lerp_fast(kernel, q0, q1, t, need: str):
     if not (q0.flags.c_contiguous and q1.flags.c_contiguous and t.flags.c_contiguous):
         return None
     n = s[0]
-    o = empty((n, 4), dt)
+    small = n < _POOL_ROWS
+    o = (np.empty if small else empty)((n, 4), dt)
     if n == 0:
         return o
-    flags = empty((n,), np.int8)
-    code = rows(kernel, n, (q0, q1, t), o, flags, cost=COST_SLERP)
-    if _redo(kernel, code, q0, q1, t, o, flags):
+    flags = (np.empty if small else empty)((n,), np.int8)
+    # rows, written out: every input is a full C-contiguous batch (each Python step is
+    # ~0.05 us of an 8 us call at 10**3 elements); the twins have no streamed form
+    code = flat_rows(kernel.flat, n, COST_SLERP, (q0.ravel(), q1.ravel(), t), o.ravel(), (flags,))
+    if code and _redo(kernel, code, q0, q1, t, o, flags):
         raise_first_bad(((q0, "q0", 4), (q1, "q1", 4), (t, "t", 0)), need)
     return o
 

@@ -54,3 +54,48 @@ def test_the_kernels_are_registered_as_their_own_flat_twins():
     q, t = _batch(np.float64, 200)
     qk.power(q, t)
     assert any(s[0].ndim == 1 for s in K.power.serial.signatures)
+
+
+# The common call (plain C-contiguous 2-D ndarrays, no ``out``) takes the dispatch's
+# written-out flat path (``_dispatch.flat_rows``); any other view the general one. Both
+# must agree, at sizes on both sides of the flat twins' smallest batch (64 rows), of the
+# serial/threaded threshold and of one threaded unit, and both must refuse bad input.
+_OPS = {
+    "multiply": (lambda a, b, v, t: qk.multiply(a, b), "b"),
+    "conjugate": (lambda a, b, v, t: qk.conjugate(a), "q"),
+    "inverse": (lambda a, b, v, t: qk.inverse(a), "q"),
+    "normalize": (lambda a, b, v, t: qk.normalize(a), "q"),
+    "rotate": (lambda a, b, v, t: qk.rotate(a, v), "v"),
+    "rotate one": (lambda a, b, v, t: qk.rotate(a[7], v), "v"),
+    "slerp": (lambda a, b, v, t: qk.slerp(a, b, t), "q1"),
+    "nlerp": (lambda a, b, v, t: qk.nlerp(a, b, t), "q1"),
+}
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("n", [63, 64, 1000, 4097, 9000])
+@pytest.mark.parametrize("op", sorted(_OPS))
+def test_common_call_agrees_with_strided_views_and_refuses_bad_rows(op, n, dtype):
+    rng = np.random.default_rng(n)
+    a = qk.random(n, rng=rng).astype(dtype)
+    b = qk.random(n, rng=rng).astype(dtype)
+    v = rng.standard_normal((n, 3)).astype(dtype)
+    t = rng.uniform(0.0, 1.0, n).astype(dtype)
+    fn, bad_name = _OPS[op]
+    common = fn(a, b, v, t)
+    strided = fn(_strided(a), _strided(b), _strided(v), _strided(t))
+    assert common.dtype == strided.dtype == dtype
+    tol = 1e-13 if dtype == np.float64 else 2e-6
+    np.testing.assert_allclose(common, strided, rtol=0, atol=tol)
+    if op == "rotate one":
+        want = qk.rotate(np.repeat(a[7:8], n, 0), v)
+    elif op in ("slerp", "nlerp"):
+        want = (qk.slerp if op == "slerp" else qk.nlerp)(_strided(a), b, t)
+    else:
+        want = strided
+    np.testing.assert_allclose(common, want, rtol=0, atol=tol)
+    # a NaN in the middle row, named by the argument it is in
+    arrays = {"q": a, "b": b, "v": v, "q1": b}
+    arrays[bad_name][n // 2] = np.nan
+    with pytest.raises(ValueError, match=f"`{bad_name}`"):
+        fn(a, b, v, t)
