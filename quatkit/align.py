@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ._dispatch import run
+from ._dispatch import rows
 from ._kernels import rotation as _kr
 from ._validate import as_float, raise_nonfinite
 
@@ -24,7 +24,7 @@ def _quat_of(m: np.ndarray) -> np.ndarray:
     """Unit quaternion of one orthogonal 3×3 matrix (the from_matrix kernel, unchecked)."""
     q = np.empty((1, 4), _F64)
     m3 = np.ascontiguousarray(m, _F64).reshape(1, 3, 3)
-    run(_kr.from_matrix, 1, m3, q, _EMPTY_U8, False, 1e-12)
+    rows(_kr.from_matrix, 1, (m3,), q, _EMPTY_U8, False, 1e-12)
     return q[0]
 
 

@@ -302,10 +302,10 @@ def from_matrix(matrix, assume_valid: bool = False) -> np.ndarray:
     o2 = o.reshape(-1, 4)
     atol = 1e-6 if dt == F32 else 1e-12
     if as_bool(assume_valid, "assume_valid"):
-        run(_k.from_matrix, n, m2, o2, np.empty(0, np.uint8), False, atol)
+        rows(_k.from_matrix, n, (m2,), o2, np.empty(0, np.uint8), False, atol)
         return o
-    flags = np.zeros(n, np.uint8)
-    if run(_k.from_matrix, n, m2, o2, flags, True, atol):
+    flags = np.empty(n, np.uint8)  # the checking kernels write every flag
+    if rows(_k.from_matrix, n, (m2,), o2, flags, True, atol):
         if (flags == 1).any():
             raise_nonfinite(m, "matrix", core=2)
         count, first = first_bad(flags.reshape(bshape) == 2)
@@ -319,7 +319,7 @@ def from_matrix(matrix, assume_valid: bool = False) -> np.ndarray:
         u, _, vt = np.linalg.svd(m2[fix].astype(np.float64))
         proj = (u @ vt).astype(dt)
         sub = empty((len(fix), 4), dt)
-        run(_k.from_matrix, len(fix), proj, sub, np.empty(0, np.uint8), False, atol)
+        rows(_k.from_matrix, len(fix), (proj,), sub, np.empty(0, np.uint8), False, atol)
         o2[fix] = sub
     return o
 

@@ -138,10 +138,10 @@ def from_matrix(m: np.ndarray, assume_valid: bool) -> np.ndarray:
     m2 = m.reshape(n, 3, 3)
     o2 = _rows(out, 4)
     if assume_valid:
-        run(_kr.from_matrix, n, m2, o2, _EMPTY_U8, False, 1e-12)
+        rows(_kr.from_matrix, n, (m2,), o2, _EMPTY_U8, False, 1e-12)
         return out
-    flags = np.zeros(n, np.uint8)
-    if run(_kr.from_matrix, n, m2, o2, flags, True, 1e-12):
+    flags = np.empty(n, np.uint8)  # the checking kernels write every flag
+    if rows(_kr.from_matrix, n, (m2,), o2, flags, True, 1e-12):
         neg = np.flatnonzero(flags == 2)
         if len(neg):
             i = int(neg[0])
@@ -152,7 +152,7 @@ def from_matrix(m: np.ndarray, assume_valid: bool) -> np.ndarray:
         fix = np.flatnonzero(flags != 0)
         u, _, vt = np.linalg.svd(m2[fix])  # NaN matrices: numpy's LinAlgError, as scipy
         sub = empty((len(fix), 4), F64)
-        run(_kr.from_matrix, len(fix), u @ vt, sub, _EMPTY_U8, False, 1e-12)
+        rows(_kr.from_matrix, len(fix), (u @ vt,), sub, _EMPTY_U8, False, 1e-12)
         o2[fix] = sub
     return out
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 import quatkit as qk
 from quatkit._kernels import algebra as K
@@ -99,3 +100,53 @@ def test_common_call_agrees_with_strided_views_and_refuses_bad_rows(op, n, dtype
     arrays[bad_name][n // 2] = np.nan
     with pytest.raises(ValueError, match=f"`{bad_name}`"):
         fn(a, b, v, t)
+
+
+def _matrices(n, dtype, rng):
+    m = qk.to_matrix(qk.random(n, rng=rng))
+    special = [
+        np.eye(3),
+        np.diag([1.0, -1, -1]),
+        np.diag([-1.0, 1, -1]),
+        np.diag([-1.0, -1, 1]),
+        np.array([[0.0, 1, 0], [1, 0, 0], [0, 0, -1]]),  # 180° about (1, 1, 0): m00 = m11
+        np.array([[-1.0, 0, 0], [0, 0, 1], [0, 1, 0]]),  # 180° about (0, 1, 1): m11 = m22
+        np.full((3, 3), np.nan),
+        np.diag([1.0, 1, -1]),  # a reflection
+        np.zeros((3, 3)),
+        1.001 * np.eye(3),  # not orthogonal
+        np.diag([np.inf, 1, 1]),
+    ]
+    k = min(n, len(special))
+    m[:k] = special[:k]
+    return m.astype(dtype)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("n", [1, 11, 255, 256, 257, 5000])
+def test_from_matrix_flat_form_gives_the_same_bits_and_flags(n, dtype):
+    from quatkit._kernels import rotation as R
+
+    m = _matrices(n, dtype, np.random.default_rng(n))
+    strided = _strided(m.reshape(n, 9)).reshape(n, 3, 3)
+    assert not strided.flags.c_contiguous
+    atol = 1e-6 if dtype == np.float32 else 1e-12
+    for check in (False, True):
+        res = []
+        for arr, kernel in ((m.reshape(-1), R.from_matrix_flat), (strided, R.from_matrix)):
+            out = np.full((n, 4), 7.0, dtype)
+            flags = np.full(n if check else 0, 9, np.uint8)
+            a, o = (arr, out.reshape(-1)) if arr.ndim == 1 else (arr, out)
+            count = kernel.serial(a, o, flags, check, atol)
+            res.append((count, out, flags))
+            if n >= 4096:
+                assert kernel.parallel(a, o, flags, check, atol) == count
+        (c1, o1, f1), (c2, o2, f2) = res
+        assert c1 == c2
+        assert np.array_equal(f1, f2)
+        assert np.array_equal(o1.view(np.uint8), o2.view(np.uint8))
+        if check and n >= 11:
+            assert list(f1[6:11]) == [1, 2, 2, 3, 1]
+    good = qk.from_matrix(m[: min(n, 6)])
+    want = Rotation.from_matrix(m[: min(n, 6)].astype(np.float64)).as_quat()
+    assert np.allclose(np.abs((good * want).sum(-1)), 1.0, atol=1e-6)
