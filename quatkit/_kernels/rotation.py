@@ -9,7 +9,7 @@ from numba import prange
 
 from ._jit import batch, flat_twin, inline, scalar, serial
 from ._layout import row_step as _step
-from ._mathfn import atan2, atan2_into, sincos_into
+from ._mathfn import _libm_atan2, atan2, atan2_into, sincos_into
 from ._scalar import finite3, pow2_scaled, qrotate, qrotate_t, valid_rotation
 from ._store import BLOCK, fence, put
 
@@ -632,7 +632,7 @@ def _scaled_angle_row(q, i):
     if w < 0.0:
         x, y, z, w = -x, -y, -z, -w
     r = math.sqrt(x * x + y * y + z * z)
-    return ok, x, y, z, w, r, atan2(r, w)
+    return ok, x, y, z, w, r, _libm_atan2(r, w)  # rare rows: the C library (no compile)
 
 
 @inline
