@@ -41,8 +41,9 @@ def _warmup(dtype: np.dtype, n: int) -> None:
     elementwise.squad_controls(q)
     elementwise.squad_controls(q, times)
     elementwise.unflip(q)
-    for method in tracks.METHODS:
+    for method in tracks.METHODS:  # one sampler copy per method
         tracks.sample_tracks(q[None], times, times, method=method)
+    tracks.sample_tracks(np.stack([q, q]), times, times, method=["slerp", "squad"])  # mixed
     tracks.sample_tracks(q[None], times, times, velocity="world")
     w = motion.angular_velocity(q, 0.1)
     motion.integrate(q[0], w, 0.1)

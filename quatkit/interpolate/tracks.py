@@ -295,14 +295,16 @@ def _sample(keys, times, at, method, extrapolate, offsets, velocity, reuse: bool
     if not velocity and ns and n * (SQUAD_SPAN if squad else DIRECT_SPAN) >= nt * ns:
         # no velocity, few samples per key: straight from the keys (no passes over every
         # key first but, for squad, one that makes the control points; see
-        # _k.sample_direct)
+        # _k.direct_kernel)
         # threaded only with two work items or more: runs of samples (of one track or
         # several) or chunks of keys (the pass that checks every key)
         parts = max(-(-(nt * ns) // _k.DIRECT_CHUNK), -(-n // _k.KEY_CHECK_CHUNK))
         # read-only views whichever way the arrays came (as for prepare below): one
         # kernel specialisation serves them all
         t = readonly(t)
-        kernel = _k.sample_direct_squad if squad else _k.sample_direct
+        kernel = _k.direct_kernel(
+            bool((codes == _k.SLERP).any()), bool((codes == _k.NLERP).any()), squad
+        )
         src, ctrl = _direct_keys(k, t, off, codes, squad)
         badk, bad, outside, redo = run(
             kernel, nt * ns, src, ctrl, t, off, codes, a, q, cost=COST_HEAVY, parts=parts

@@ -103,3 +103,30 @@ def test_many_short_tracks_in_one_call_equal_each_track_alone(dtype, shared):
         a = at if shared else at[tr]
         alone = qk.sample_tracks([keys[tr]], [times[tr]], a, method=methods[tr])[0]
         np.testing.assert_array_equal(q[tr], alone)
+
+
+def test_each_method_takes_its_own_sampler_copy_with_the_same_bits_as_a_mixed_call():
+    from quatkit._kernels.interpolate import tracks as K
+
+    assert K.direct_kernel(True, False, False) is K.sample_direct_slerp
+    assert K.direct_kernel(False, True, False) is K.sample_direct_nlerp
+    assert K.direct_kernel(False, False, True) is K.sample_direct_squad_only
+    assert K.direct_kernel(False, False, False) is K.sample_direct_slerp  # step only
+    for mix in ((True, True, False), (True, False, True), (False, True, True), (True,) * 3):
+        assert K.direct_kernel(*mix) is K.sample_direct_squad
+    keys, times = _tracks(4, 300, seed=31)
+    at = np.sort(np.random.default_rng(32).uniform(-1, times.max() + 1, 700))
+    methods = ["slerp", "nlerp", "squad", "step"]
+    mixed = qk.sample_tracks(keys, times, at, method=methods)
+    for tr, m in enumerate(methods):
+        alone = qk.sample_tracks(keys[tr : tr + 1], times[tr : tr + 1], at, method=m)
+        np.testing.assert_array_equal(alone[0], mixed[tr])
+    # the copies leave out the other methods' kernels
+    for k, absent in (
+        (K.sample_direct_slerp, ("_nlerp_flat", "_squad_flat")),
+        (K.sample_direct_nlerp, ("_slerp_flat", "_squad_flat")),
+        (K.sample_direct_squad_only, ("_slerp_flat", "_nlerp_flat")),
+    ):
+        item = k.serial.py_func.__globals__["_direct_item"]
+        g = item.py_func.__globals__
+        assert not any(g[f"_WITH_{n.split('_')[1].upper()}"] for n in absent)

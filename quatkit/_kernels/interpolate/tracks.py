@@ -627,9 +627,13 @@ def _direct_locate(keys, times, offsets, codes, at, tr, j0, j1, ki, hk, us):
     return bad, outside
 
 
-# Calls without squad tracks take copies of the direct sampler without its squad branch
-# (:func:`quatkit._kernels._jit.clone`): their first call then compiles neither
-# ``_squad_flat`` nor the control-point copy.
+# Calls whose tracks are all of one method (and step) take copies of the direct sampler
+# with only that method's branch (:func:`quatkit._kernels._jit.clone`, see
+# :func:`direct_kernel`): a first slerp call then compiles neither ``_nlerp_flat`` nor
+# ``_squad_flat`` and the control-point copy. Only calls that mix methods take the
+# sampler with every branch.
+_WITH_SLERP = True
+_WITH_NLERP = True
 _WITH_SQUAD = True
 
 
@@ -696,15 +700,16 @@ def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
             ra, rb, ro = af[4 * a : 4 * b], bf[4 * a : 4 * b], of[4 * a : 4 * b]
             ru, rf = us[a:b], fl[a:b]
             _pair_rows(keys, ki[a:b], 0, 0, last, ra, rb)
+            c = 0  # (each _WITH_ flag is False in the copies for calls without it)
             if code == SLERP:
-                c = _slerp_flat(ra, rb, ru, ro, rf)
+                if _WITH_SLERP:
+                    c = _slerp_flat(ra, rb, ru, ro, rf)
             elif code == SQUAD:
-                c = 0
-                if _WITH_SQUAD:  # (False in the copy for calls without squad tracks)
+                if _WITH_SQUAD:
                     rc, rd = cf[4 * a : 4 * b], df[4 * a : 4 * b]
                     _pair_rows(ctrl, ki[a:b], 0, 0, last, rc, rd)
                     c = _squad_flat(ra, rb, rc, rd, ru, ro, rf)
-            else:
+            elif _WITH_NLERP:
                 c = _nlerp_flat(ra, rb, ru, ro, rf)
             # the fractions are in [0, 1] and the keys near unit (checked first): the
             # fast path covers every element; if it ever did not, the caller normalises
@@ -777,7 +782,22 @@ def _sample_direct(keys, ctrl, times, offsets, codes, at, out):
     return badk, bad, outside, redo
 
 
-sample_direct_squad = batch(_sample_direct)
-# without the squad branch: slerp, nlerp and step tracks only
-_direct_item_plain = serial(clone(_direct_item, "plain", _WITH_SQUAD=False))
-sample_direct = batch(clone(_sample_direct, "plain", _direct_item=_direct_item_plain))
+def _one_method(name: str, **without):
+    item = serial(clone(_direct_item, name, **without))
+    return batch(clone(_sample_direct, name, _direct_item=item))
+
+
+sample_direct_squad = batch(_sample_direct)  # every method: calls that mix them
+sample_direct_slerp = _one_method("slerp", _WITH_NLERP=False, _WITH_SQUAD=False)
+sample_direct_nlerp = _one_method("nlerp", _WITH_SLERP=False, _WITH_SQUAD=False)
+sample_direct_squad_only = _one_method("squad", _WITH_SLERP=False, _WITH_NLERP=False)
+
+
+def direct_kernel(slerp: bool, nlerp: bool, squad: bool):
+    """The direct sampler for a call with tracks of the given methods (and any number
+    of step tracks, which every copy samples)."""
+    if slerp + nlerp + squad > 1:
+        return sample_direct_squad
+    if squad:
+        return sample_direct_squad_only
+    return sample_direct_nlerp if nlerp else sample_direct_slerp
