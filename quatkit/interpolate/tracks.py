@@ -190,10 +190,13 @@ def _sample_times(at, nt: int) -> np.ndarray:
 DIRECT_SPAN = 8
 # The same for calls with squad tracks, whose direct form makes the control points in
 # one vectorised pass and then costs three slerps a sample, against the two-pass form's
-# one slerp and two reused angles. One track, 1e6 sorted samples, AMD EPYC (Zen 4),
-# two-pass / direct ms: 90 / 43 at 4 samples per key, 61 / 46 at 10, 41 / 39 at 20,
-# 30 / 37 at 40, 22 / 40 at 100.
-SQUAD_SPAN = 16
+# one slerp and two reused angles. One track, 1e6 sorted samples, two-pass / direct ms:
+# AMD EPYC (Zen 4) 90 / 43 at 4 samples per key, 61 / 46 at 10, 41 / 39 at 20, 30 / 37 at
+# 40, 22 / 40 at 100 (crossover near 20); AMD EPYC (Zen 3, alternating in one process)
+# 67.8 / 46.8 at 4, 54.9 / 40.7 at 6, 36.3 / 39.6 at 8, 41.8 / 40.3 at 10, 27.7 / 35.9
+# at 12, 24.8 / 36.0 at 16 (crossover near 9). 12 keeps the loss of either CPU within
+# about 1.3 (the Zen 3 at 12, the Zen 4 just above 12); 16 cost the Zen 3 1.46.
+SQUAD_SPAN = 12
 
 
 def sample_tracks(
