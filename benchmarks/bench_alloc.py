@@ -76,11 +76,9 @@ def main(argv=None) -> int:
         "after a 256 MB numpy temporary": lambda: np.ones(32_000_000).sum(),
         "after scipy Slerp(t), t of n": lambda: slerp(tt),
     }
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(x.split(":", 1)[1].strip() for x in f if x.startswith("model name"))
-    except (OSError, StopIteration):
-        cpu = "unknown CPU"
+    from quatkit.bench.machine import cpu_name
+
+    cpu = cpu_name()
     print(f"fresh {args.mb} MB result, median of {args.repeat}; CPU: {cpu}")
     print(f"{'before':32s} {'allocation':32s} {'ms':>8s} {'faults':>7s}")
     for bname, before in befores.items():

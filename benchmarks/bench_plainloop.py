@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import sys
 import time
@@ -34,6 +33,7 @@ import plainloop as pl  # noqa: E402
 import quatkit as qk  # noqa: E402
 from quatkit.bench import data  # noqa: E402
 from quatkit.bench.bandwidth import measure_bandwidth  # noqa: E402
+from quatkit.bench.machine import cpu_name  # noqa: E402
 
 SIZES = [10**3, 10**4, 10**5, 10**6, 10**7]
 
@@ -97,15 +97,7 @@ def check(op: str, n: int = 1000):
 
 
 def header(bw) -> None:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    cpu = cpu_name()
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     import numba
 

@@ -16,7 +16,6 @@ import os
 os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")  # as quatkit bench: no spinning
 
 import argparse  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -38,13 +37,9 @@ TARGETS = {
 
 
 def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
+    from quatkit.bench.machine import cpu_name
+
+    return cpu_name()
 
 
 def cases(n: int):

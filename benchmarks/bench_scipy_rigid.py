@@ -19,7 +19,6 @@ Rows:
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 
 import numpy as np
@@ -33,14 +32,9 @@ TARGETS = {"apply paired": 10.0, "apply one": 10.0, "compose": 50.0, "spline": 2
 
 
 def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
+    from quatkit.bench.machine import cpu_name
+
+    return cpu_name()
 
 
 def _time(fn) -> float:

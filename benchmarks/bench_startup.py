@@ -42,6 +42,8 @@ import sys
 import tempfile
 import time
 
+from quatkit.bench.machine import cpu_name
+
 ROWS = ("import", "help", "first", "rotate", "bake", "warmup", "compile")
 DEFAULT_ROWS = ("import", "help", "first", "rotate", "bake", "warmup")
 SUBCOMMANDS = ("info", "warmup", "bench", "rotate", "bake")
@@ -174,17 +176,6 @@ from quatkit._cli_tools import warmup
 compiled, loaded, seconds = warmup()
 print(json.dumps(dict(compiled=compiled, seconds=seconds, events=events)))
 """
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name:"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return platform.processor() or platform.machine()
 
 
 def quatkit_command() -> list[str]:
@@ -507,7 +498,7 @@ def main(argv=None) -> int:
     import numba
     import numpy
 
-    print(f"quatkit start-up: {cpu_model()}, {os.cpu_count()} CPUs, Python "
+    print(f"quatkit start-up: {cpu_name()}, {os.cpu_count()} CPUs, Python "
           f"{platform.python_version()}, NumPy {numpy.__version__}, numba {numba.__version__}")
     print(f"medians: cold of {args.cold_repeat} run(s), each in an empty NUMBA_CACHE_DIR; "
           f"warm of {args.repeat} run(s)")

@@ -13,7 +13,7 @@ from importlib import metadata
 
 from .ops import LIBS
 
-__all__ = ["machine_info", "versions", "startup"]
+__all__ = ["machine_info", "cpu_name", "versions", "startup"]
 
 _DISTS = {
     "quatkit": "quatkit",
@@ -26,15 +26,37 @@ _DISTS = {
 }
 
 
-def _cpu_model() -> str:
+def cpu_name() -> str:
+    """This CPU as precisely as the system says: the model name, and where it names no
+    generation (a VM's "AMD EPYC" is any of Zen 1 to Zen 5) its family, model and
+    stepping and the CPU LLVM compiles for, e.g. ``AMD EPYC (family 25, model 1,
+    stepping 1; znver3)``."""
+    fields = {}
     try:
-        with open("/proc/cpuinfo") as f:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
             for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
+                name, sep, value = line.partition(":")
+                name = name.strip()
+                if not line.strip():  # the first processor's block is enough
+                    break
+                if sep and name in ("model name", "cpu family", "model", "stepping"):
+                    fields.setdefault(name, value.strip())
     except OSError:
         pass
-    return platform.processor() or platform.machine()
+    model = fields.get("model name") or platform.processor() or platform.machine()
+    detail = []
+    if "cpu family" in fields:
+        detail.append(
+            f"family {fields['cpu family']}, model {fields.get('model', '?')}, "
+            f"stepping {fields.get('stepping', '?')}"
+        )
+    try:
+        import llvmlite.binding as llvm
+
+        detail.append(llvm.get_host_cpu_name())
+    except Exception:  # noqa: BLE001 - only a finer name
+        pass
+    return f"{model} ({'; '.join(detail)})" if detail else model
 
 
 def machine_info() -> dict:
@@ -52,7 +74,7 @@ def machine_info() -> dict:
 
     return {
         "platform": platform.platform(),
-        "cpu": _cpu_model(),
+        "cpu": cpu_name(),
         "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
         "threading_layer": layer,
