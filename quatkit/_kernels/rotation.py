@@ -79,18 +79,12 @@ def _rotate_pairs_rescued(qf, vf, of, sign, stream):
 
 @scalar
 def _rotate_pairs_block(qf, vf, of, sign, stream):
-    """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises). A
-    block with a row the fast loop cannot do — a quaternion whose squared norm under- or
-    overflows in its precision, or any non-finite result (bad input, or a float32
-    overflow) — is done again row by row (:func:`_rotate_pairs_rescued`, which counts).
-    In place (the vectors overwritten by their rotations) every block goes row by row,
-    which reads each row before writing it: a scan for such rows first was a second copy
-    of the loop, 0.15 s more to compile on every first call (10**6 rows in place, Intel
-    Xeon: float64 5.1 -> 7.9 ms, float32 7.2 -> 6.0 ms). The loop only ORs
-    a flag: an integer count beside float32 arithmetic halves the vector width (float32
-    ran 2.7 against 1.1 ns a row in cache with a count, Intel Xeon)."""
-    if vf.ctypes.data == of.ctypes.data:  # in place: row by row
-        return _rotate_pairs_rescued(qf, vf, of, sign, stream)
+    """One block of :func:`rotate_pairs`, indexed from 0 (so that LLVM vectorises):
+    whether it holds a row the loop cannot do — a quaternion whose squared norm under-
+    or overflows in its precision, or any non-finite result (bad input, or a float32
+    overflow). The loop only ORs a flag: an integer count beside float32 arithmetic
+    halves the vector width (float32 ran 2.7 against 1.1 ns a row in cache with a count,
+    Intel Xeon)."""
     odd = False
     for n in range(of.shape[0] // 3):
         i = 4 * n
@@ -104,26 +98,49 @@ def _rotate_pairs_block(qf, vf, of, sign, stream):
         put(of, j + 1, r[1], stream)
         put(of, j + 2, r[2], stream)
     fence(stream)
-    if odd:  # not in place (the scan above ruled it out): the vectors are intact
-        return _rotate_pairs_rescued(qf, vf, of, sign, stream)
-    return 0
+    return odd
+
+
+# What rotate_pairs returns when a block held a row its loop cannot do: the caller then
+# runs rotate_pairs_redo with the same arguments, which redoes those blocks row by row
+# (:func:`_rotate_row`) and counts the bad rows. The row-by-row path is compiled only by
+# a process that meets such input: it was 1.0 of the 2.0 s of a first rotate (AMD EPYC,
+# Zen 3, cold cache).
+REDO = 1 << 40
 
 
 @batch
 def rotate_pairs(qf, vf, of, sign, stream):
     """:func:`rotate_paired` of full batches given flat (``(4 n,)`` and ``(3 n,)`` views
-    of C-contiguous arrays) into a flat C-contiguous ``of``, by blocks; returns the count
-    of bad quaternions plus bad vectors. The loop vectorises and, with ``stream``,
-    writes whole vectors non-temporally; kept beside :func:`rotate_paired` because it
-    is faster on full batches (``pytest benchmarks/bench_core.py -k rotate``)."""
+    of C-contiguous arrays) into a flat C-contiguous ``of`` that is not ``vf`` (the
+    rows left to :func:`rotate_pairs_redo` are read again), by blocks; returns 0 or
+    :data:`REDO`. The loop vectorises and, with ``stream``, writes whole vectors
+    non-temporally; kept beside :func:`rotate_paired` because it is faster on full
+    batches (``pytest benchmarks/bench_core.py -k rotate``)."""
+    total = of.shape[0] // 3
+    odd = 0
+    for blk in prange((total + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        hi = min(total, lo + BLOCK)
+        odd += _rotate_pairs_block(
+            qf[4 * lo : 4 * hi], vf[3 * lo : 3 * hi], of[3 * lo : 3 * hi], sign, stream
+        )
+    return REDO if odd else 0
+
+
+@batch
+def rotate_pairs_redo(qf, vf, of, sign, stream):
+    """After :func:`rotate_pairs` returned :data:`REDO` (same arguments): each block
+    that holds a row its loop cannot do, again row by row (:func:`_rotate_row`); the
+    count of bad quaternions plus bad vectors."""
     total = of.shape[0] // 3
     bad = 0
     for blk in prange((total + BLOCK - 1) // BLOCK):
         lo = blk * BLOCK
         hi = min(total, lo + BLOCK)
-        bad += _rotate_pairs_block(
-            qf[4 * lo : 4 * hi], vf[3 * lo : 3 * hi], of[3 * lo : 3 * hi], sign, stream
-        )
+        q, v, o = qf[4 * lo : 4 * hi], vf[3 * lo : 3 * hi], of[3 * lo : 3 * hi]
+        if _rotate_pairs_block(q, v, o, sign, stream):
+            bad += _rotate_pairs_rescued(q, v, o, sign, stream)
     return bad
 
 

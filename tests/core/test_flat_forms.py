@@ -150,3 +150,36 @@ def test_from_matrix_flat_form_gives_the_same_bits_and_flags(n, dtype):
     good = qk.from_matrix(m[: min(n, 6)])
     want = Rotation.from_matrix(m[: min(n, 6)].astype(np.float64)).as_quat()
     assert np.allclose(np.abs((good * want).sum(-1)), 1.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("n", [64, 1000, 9000])
+@pytest.mark.parametrize("in_place", [False, True])
+def test_rotate_rows_the_flat_loop_leaves_are_redone_in_place_or_not(n, dtype, in_place):
+    # quaternions whose squared norm under- or overflows (and a float32 result that
+    # overflows) are left by the flat loop to its row-by-row pass
+    rng = np.random.default_rng(n)
+    q = qk.random(n, rng=rng)
+    v = rng.standard_normal((n, 3))
+    big, tiny = (1e30, 1e-30) if dtype == np.float32 else (1e200, 1e-200)
+    scale = np.ones((n, 1))
+    scale[3 :: 97] = big
+    scale[5 :: 89] = tiny
+    want = qk.rotate(q, v).astype(dtype)
+    qs, vs = (q * scale).astype(dtype), v.astype(dtype)
+    if dtype == np.float32:
+        vs[n // 2] = want[n // 2] = 3e38 * np.array([1.0, 0.0, 0.0])
+        qs[n // 2] = want[n // 2] = 0  # the identity at n // 2 after the next line
+        qs[n // 2, 3] = 1.0
+        want = want.copy()
+        want[n // 2] = vs[n // 2]
+    keep = qs.copy()
+    got = qk.rotate(qs, vs, out=vs) if in_place else qk.rotate(qs, vs)
+    if in_place:
+        assert got is vs
+    np.testing.assert_allclose(got, want, rtol=0, atol=2e-6 if dtype == np.float32 else 1e-12)
+    np.testing.assert_array_equal(qs, keep)  # the quaternions are not written
+    from quatkit._kernels import rotation as R
+
+    redo = R.rotate_pairs_redo
+    assert redo.serial.signatures or redo.parallel.signatures  # the row-by-row pass ran
