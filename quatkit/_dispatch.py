@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._kernels import _store
-from ._kernels._jit import PARALLEL_THRESHOLD
+from ._kernels._jit import PARALLEL_THRESHOLD, REDO
 from ._kernels._store import stream_flag
 from ._kernels.threads import SCAN_MIN, limited, spare_threads
 from ._pool import MIN_BYTES, empty
@@ -133,19 +133,20 @@ def flat_rows(twin, n: int, cost: int, fi, fo: np.ndarray, extra: tuple = (), le
     in it is ~0.05 us of a 4 us call at 10**3 rows on the AMD EPYC (Zen 3): it is
     written for that."""
     work = n * cost
-    k = (
-        twin.serial
-        if work < PARALLEL_THRESHOLD or n < twin.threaded_from
-        else _threaded(twin.parallel, work)
-    )
-    if not twin.streams:
-        return k(*lead, *fi, fo, *extra)
-    # the size test first (cheap); _store.STREAM_BYTES is read at call time (warmup
-    # sets it)
-    nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
-    if nt or not twin.stream_only:
-        return k(*lead, *fi, fo, *extra, nt)
-    return None
+    serial = work < PARALLEL_THRESHOLD or n < twin.threaded_from
+    k = twin.serial if serial else _threaded(twin.parallel, work)
+    if twin.streams:
+        # the size test first (cheap); _store.STREAM_BYTES is read at call time (warmup
+        # sets it)
+        nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
+        if not (nt or not twin.stream_only):
+            return None
+        extra = extra + (nt,)
+    code = k(*lead, *fi, fo, *extra)
+    if twin.redo is not None and code >= REDO:  # rows the twin's loop left: their pass
+        redo = twin.redo.serial if serial else _threaded(twin.redo.parallel, work)
+        code = redo(*lead, *fi, fo, *extra)
+    return code
 
 
 def small_rows(kernel) -> tuple:

@@ -59,17 +59,6 @@ _DEG = math.pi / 180.0
 _rotate_rows = rows2(_k.rotate_paired)
 
 
-def paired_rows(n: int, q: np.ndarray, v: np.ndarray, out: np.ndarray, sign: float) -> int:
-    """``rotate_paired`` over ``n`` rows into ``out`` (which is not ``v``): the count of
-    bad quaternions plus bad vectors, after the row-by-row pass for the blocks the flat
-    twin left (``_k.REDO``; only it returns that, so every array is then full and
-    C-contiguous)."""
-    code = _rotate_rows(n, q, v, out, sign)
-    if code >= _k.REDO:
-        code = run(_k.rotate_pairs_redo, n, q.ravel(), v.ravel(), out.ravel(), sign, None)
-    return code
-
-
 _rotate_small, _SMALL = small_rows(_k.rotate_paired)  # the one-element path, as decided there
 # Below this many vectors a single quaternion goes through the paired kernel: building
 # its matrix first costs more than it saves.
@@ -122,7 +111,7 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
             elif n and (
                 _rotate_small(q2, v2, o2, -1.0 if inverse else 1.0)
                 if n < _SMALL
-                else paired_rows(n, q2, v2, o2, -1.0 if inverse else 1.0)
+                else _rotate_rows(n, q2, v2, o2, -1.0 if inverse else 1.0)
             ):
                 raise_bad_quat(q, "q")  # raises when q is the bad one; named in the
                 raise_nonfinite(v, "v")  # caller's shapes, as on every other path
@@ -166,9 +155,9 @@ def _rotate(q, v, out, n: int, one: bool, inverse: bool, qr=None, vr=None) -> No
         return
     sign = -1.0 if inverse else 1.0
     # in place (out is v): into a separate result first, which the flat kernel needs
-    # (it reads the vectors of the rows it leaves to its row-by-row pass again)
+    # (its row-by-row pass reads the vectors of the rows it left again)
     target = empty(out.shape, out.dtype) if np.may_share_memory(out, v) else out
-    if paired_rows(n, q, v, target, sign):  # the kernels rescale tiny/huge norms
+    if _rotate_rows(n, q, v, target, sign):  # the kernels rescale tiny/huge norms
         raise_bad_quat(qr, "q")  # raises when a quaternion is the bad element
         raise_nonfinite(vr, "v")
     if target is not out:

@@ -278,14 +278,21 @@ class FlatTwin:
     ``min_rows``: the smallest batch it is used for; ``stream_only``: used only when the
     result is written with non-temporal stores (where it is no faster with plain ones);
     ``chunk``: the rows of one unit of its threaded loop (a batch of fewer than two
-    units runs serial, whatever its cost: one thread would do all of it).
+    units runs serial, whatever its cost: one thread would do all of it). ``redo``: a
+    kernel with the same arguments that the dispatch runs when the twin returns
+    :data:`REDO` (rows its vectorised loop leaves, such as norms whose squares under- or
+    overflow): it does those rows and returns the count of bad rows. Compiled only by a
+    process that meets such input.
     """
 
     __slots__ = ("kernel", "min_rows", "stream_only", "streams", "chunk", "serial", "parallel",
-                 "threaded_from")  # fmt: skip
+                 "threaded_from", "redo")  # fmt: skip
 
-    def __init__(self, kernel, min_rows: int, stream_only: bool, streams: bool, chunk: int):
+    def __init__(
+        self, kernel, min_rows: int, stream_only: bool, streams: bool, chunk: int, redo=None
+    ):
         self.kernel = kernel
+        self.redo = redo
         self.min_rows = min_rows
         self.stream_only = stream_only
         self.streams = streams
@@ -298,6 +305,10 @@ class FlatTwin:
         self.threaded_from = 2 * chunk
 
 
+# What a flat twin with a ``redo`` kernel returns when it left rows to it (see FlatTwin)
+REDO = 1 << 40
+
+
 def flat_twin(
     general: BatchKernel,
     twin: BatchKernel,
@@ -306,10 +317,16 @@ def flat_twin(
     stream_only: bool = False,
     streams: bool = True,
     chunk: int = 1,
+    redo: BatchKernel | None = None,
 ) -> None:
     """Register ``twin`` as the flat form of ``general`` (see :class:`FlatTwin`)."""
     general.flat = FlatTwin(
-        twin, PARALLEL_THRESHOLD if min_rows is None else min_rows, stream_only, streams, chunk
+        twin,
+        PARALLEL_THRESHOLD if min_rows is None else min_rows,
+        stream_only,
+        streams,
+        chunk,
+        redo,
     )
 
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import batch, flat_twin, inline, scalar, serial
+from ._jit import REDO, batch, flat_twin, inline, scalar, serial
 from ._layout import row_step as _step
 from ._mathfn import _libm_atan2, atan2, atan2_into, sincos_into
 from ._scalar import finite3, pow2_scaled, qrotate, qrotate_t, valid_rotation
@@ -101,12 +101,11 @@ def _rotate_pairs_block(qf, vf, of, sign, stream):
     return odd
 
 
-# What rotate_pairs returns when a block held a row its loop cannot do: the caller then
-# runs rotate_pairs_redo with the same arguments, which redoes those blocks row by row
-# (:func:`_rotate_row`) and counts the bad rows. The row-by-row path is compiled only by
-# a process that meets such input: it was 1.0 of the 2.0 s of a first rotate (AMD EPYC,
-# Zen 3, cold cache).
-REDO = 1 << 40
+# When a block held a row its loop cannot do, rotate_pairs returns REDO and the dispatch
+# runs rotate_pairs_redo with the same arguments (see quatkit._kernels._jit.FlatTwin),
+# which redoes those blocks row by row (:func:`_rotate_row`) and counts the bad rows.
+# The row-by-row path is compiled only by a process that meets such input: it was 1.0
+# of the 2.0 s of a first rotate (AMD EPYC, Zen 3, cold cache).
 
 
 @batch
@@ -146,7 +145,7 @@ def rotate_pairs_redo(qf, vf, of, sign, stream):
 
 # From 64 rows (not only from the threaded size): serial in cache the flat form was
 # faster from a few dozen rows on (benchmarks/TUNING.md, "Intel Xeon").
-flat_twin(rotate_paired, rotate_pairs, min_rows=64)
+flat_twin(rotate_paired, rotate_pairs, min_rows=64, redo=rotate_pairs_redo)
 
 
 @batch

@@ -19,7 +19,6 @@ from .._kernels import rotation as _kr
 from .._kernels.scipy import rotation as _kc
 from .._pool import empty
 from .._validate import readonly
-from ..rotation import paired_rows
 
 F64 = np.dtype(np.float64)
 _EMPTY_U8 = np.empty(0, np.uint8)
@@ -111,7 +110,7 @@ def apply(q: np.ndarray, v: np.ndarray, inverse: bool):
     out = empty(bshape + (3,), F64)
     if n == 0:
         return out
-    paired_rows(n, q2, v2, _rows(out, 3), -1.0 if inverse else 1.0)
+    rows(_kr.rotate_paired, n, (q2, v2), _rows(out, 3), -1.0 if inverse else 1.0)
     return out
 
 

@@ -183,3 +183,28 @@ def test_rotate_rows_the_flat_loop_leaves_are_redone_in_place_or_not(n, dtype, i
 
     redo = R.rotate_pairs_redo
     assert redo.serial.signatures or redo.parallel.signatures  # the row-by-row pass ran
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("n", [64, 1000, 9000])
+@pytest.mark.parametrize("in_place", [False, True])
+def test_normalize_rows_the_flat_loop_leaves_are_redone_in_place_or_not(n, dtype, in_place):
+    rng = np.random.default_rng(n)
+    q = qk.random(n, rng=rng)
+    big, tiny = (1e30, 1e-30) if dtype == np.float32 else (1e200, 1e-200)
+    scale = rng.uniform(0.5, 2.0, (n, 1))
+    scale[3::97] = big
+    scale[5::89] = tiny
+    qs = (q * scale).astype(dtype)
+    want = q.astype(dtype)
+    got = qk.normalize(qs, out=qs) if in_place else qk.normalize(qs)
+    assert (got is qs) == in_place
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-6 if dtype == np.float32 else 1e-15)
+    from quatkit._kernels import algebra as A
+
+    redo = A.normalize_pairs_redo
+    assert redo.serial.signatures or redo.parallel.signatures  # the scaled pass ran
+    bad = qs.copy()
+    bad[n // 3] = 0.0
+    with pytest.raises(ValueError, match="`q`"):
+        qk.normalize(bad)

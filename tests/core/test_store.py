@@ -14,7 +14,7 @@ import quatkit as qk
 from quatkit import pointcloud
 from quatkit._kernels import _store
 from quatkit._kernels import rotation as K
-from quatkit._kernels._jit import PARALLEL_THRESHOLD
+from quatkit._kernels._jit import PARALLEL_THRESHOLD, REDO
 
 # not a multiple of the store block, and above the parallel threshold
 N = 4 * _store.BLOCK + 517
@@ -344,7 +344,11 @@ def test_flat_unary_kernels_have_the_bits_of_the_row_kernels(name, dtype):
     rows = np.empty_like(q)
     bad = getattr(A, name).serial(q, rows)
     flat = np.empty(4 * N, dtype)
-    assert getattr(A, f"{name}_pairs").parallel(q.reshape(-1), flat, None) == bad
+    code = getattr(A, f"{name}_pairs").parallel(q.reshape(-1), flat, None)
+    redo = getattr(A, name).flat.redo  # normalize: the rows its loop left, then
+    if redo is not None and code >= REDO:
+        code = redo.parallel(q.reshape(-1), flat, None)
+    assert code == bad
     np.testing.assert_array_equal(flat.reshape(N, 4), rows)
     fn = getattr(qk, name)
     wide = np.empty((N, 8), dtype)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._jit import batch, flat_twin, scalar, serial
+from .._jit import REDO, batch, flat_twin, scalar, serial
 from .._layout import put4, put_quat, quat_row, row4
 from .._scalar import finite4, qexp, qmul, valid_rotation
 from ._slerp import (
@@ -46,7 +46,6 @@ def chunks(n):
 # :func:`slerp_redo` / :func:`nlerp_redo` / :func:`squad_redo` with the same arguments:
 # the exact path is compiled only by a process that meets such input (it is half of
 # slerp's first-call compile time).
-REDO = 1 << 40
 
 
 @serial
