@@ -118,20 +118,23 @@ def rows(
             fi.append(a.ravel())  # a view: the array is C-contiguous
         else:  # every input full: the flat twin
             bad = flat_rows(twin, n, cost, fi, out.ravel(), extra, lead)
-            if bad is not None:
+            if bad is not NOT_FLAT:
                 return bad
     if threads and n * cost >= PARALLEL_THRESHOLD:
         return _threaded(kernel.parallel, n * cost)(*lead, *inputs, out, *extra)
     return kernel.serial(*lead, *inputs, out, *extra)
 
 
+NOT_FLAT = object()  # what flat_rows returns where the twin does not apply
+
+
 def flat_rows(twin, n: int, cost: int, fi, fo: np.ndarray, extra: tuple = (), lead: tuple = ()):
     """The flat twin ``twin`` over the flat views ``fi`` (of full C-contiguous inputs)
-    into ``fo``, threaded as :func:`variant` decides: what the twin returns, or None
-    where it does not apply (a twin used only for streamed results, when this one is
-    not streamed). Every call of 64 rows and more runs this code, and each Python step
-    in it is ~0.05 us of a 4 us call at 10**3 rows on the AMD EPYC (Zen 3): it is
-    written for that."""
+    into ``fo``, threaded as :func:`variant` decides: what the twin returns (a count, or
+    None for twins that count nothing), or :data:`NOT_FLAT` where it does not apply (a
+    twin used only for streamed results, when this one is not streamed). Every call of
+    64 rows and more runs this code, and each Python step in it is ~0.05 us of a 4 us
+    call at 10**3 rows on the AMD EPYC (Zen 3): it is written for that."""
     work = n * cost
     serial = work < PARALLEL_THRESHOLD or n < twin.threaded_from
     k = twin.serial if serial else _threaded(twin.parallel, work)
@@ -140,7 +143,7 @@ def flat_rows(twin, n: int, cost: int, fi, fo: np.ndarray, extra: tuple = (), le
         # sets it)
         nt = stream_flag(fo.nbytes, fo, fi) if fo.nbytes >= _store.STREAM_BYTES else None
         if not (nt or not twin.stream_only):
-            return None
+            return NOT_FLAT
         extra = extra + (nt,)
     code = k(*lead, *fi, fo, *extra)
     if twin.redo is not None and code >= REDO:  # rows the twin's loop left: their pass
@@ -172,6 +175,7 @@ def rows2(kernel):
             return serial(a, b, out, *extra)
         if (
             twin is not None
+            and n >= twin.min_rows
             and a.shape[0] == n
             and b.shape[0] == n
             and out.shape[0] == n
@@ -180,7 +184,7 @@ def rows2(kernel):
             and out.flags.c_contiguous
         ):  # rows, written out for full batches
             bad = flat_rows(twin, n, 1, (a.ravel(), b.ravel()), out.ravel(), extra)
-            if bad is not None:
+            if bad is not NOT_FLAT:
                 return bad
         return rows(kernel, n, (a, b), out, *extra)
 
@@ -211,7 +215,7 @@ def run_unary(
             twin = kernel.flat  # rows, written out for the common call
             if twin is not None and n >= twin.min_rows and q.flags.c_contiguous:
                 bad = flat_rows(twin, n, 1, (q.ravel(),), o.ravel(), extra)
-                if bad is None:
+                if bad is NOT_FLAT:
                     bad = rows(kernel, n, (q,), o, *extra)
             else:
                 bad = rows(kernel, n, (q,), o, *extra)
@@ -322,7 +326,7 @@ def run_binary(
                     # two full batches (fast_pair returns a 2-D input itself) into the
                     # fresh C-contiguous result
                     bad = flat_rows(twin, n, 1, (a.ravel(), b.ravel()), o2.ravel(), extra)
-                    if bad is None:
+                    if bad is NOT_FLAT:
                         bad = rows(kernel, n, (a2, b2), o2, *extra)
                 else:
                     bad = rows(kernel, n, (a2, b2), o2, *extra)

@@ -42,6 +42,26 @@ def rand_quat(shape, dtype=np.float64, seed=0):
     return qk.random(shape, rng=seed, dtype=dtype)
 
 
+def counting_kernel(real, calls: list):
+    """A stand-in for the batch kernel ``real`` as the dispatch layer sees it: its flat
+    twin, and each look-up of its serial or parallel variant appended to ``calls``."""
+
+    class Counting:
+        flat = real.flat
+
+        @property
+        def serial(self):
+            calls.append("serial")
+            return real.serial
+
+        @property
+        def parallel(self):
+            calls.append("parallel")
+            return real.parallel
+
+    return Counting()
+
+
 def synthetic_doc(medians: dict, status: dict | None = None) -> dict:
     """A valid benchmark document with the given medians {(op, lib, n): seconds}."""
     results = []

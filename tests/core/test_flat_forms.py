@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 
 import quatkit as qk
 from quatkit._kernels import algebra as K
+from tests.helpers import counting_kernel
 
 
 def _batch(dtype, n=3000):
@@ -208,3 +209,23 @@ def test_normalize_rows_the_flat_loop_leaves_are_redone_in_place_or_not(n, dtype
     bad[n // 3] = 0.0
     with pytest.raises(ValueError, match="`q`"):
         qk.normalize(bad)
+
+
+@pytest.mark.parametrize("one", [False, True])
+def test_a_twin_that_counts_nothing_runs_alone(monkeypatch, one):
+    # rigid.apply's flat twins return no count: the dispatch must not take that for
+    # "not applicable" and run the 2-D kernel over the same rows as well
+    from quatkit import rigid
+    from quatkit._kernels import rigid as KR
+
+    name = "apply_one" if one else "apply_paired"
+    used = []
+    monkeypatch.setattr(KR, name, counting_kernel(getattr(KR, name), used))
+    rng = np.random.default_rng(3)
+    n = 5000
+    q = qk.random(1 if one else n, rng=rng)
+    t = rng.standard_normal((1 if one else n, 3))
+    v = rng.standard_normal((n, 3))
+    got = rigid.apply(q[0] if one else q, t[0] if one else t, v)
+    assert used == []  # only the flat twin ran
+    np.testing.assert_allclose(got, qk.rotate(q, v) + t, rtol=0, atol=1e-12)

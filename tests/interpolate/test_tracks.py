@@ -10,7 +10,7 @@ from scipy.spatial.transform import Slerp
 import quatkit as qk
 from quatkit._kernels.interpolate import tracks as _kt
 from tests import naive
-from tests.helpers import rand_quat, same_rotation, tol
+from tests.helpers import counting_kernel, rand_quat, same_rotation, tol
 
 REFS = {
     "slerp": naive.keyframe_slerp,
@@ -238,22 +238,7 @@ def test_zero_and_non_finite_keys_are_counted_among_far_ones(velocity, dtype):
 )
 def test_one_batched_kernel_call(monkeypatch, name, velocity):
     calls = []
-    real = getattr(_kt, name)
-
-    class Counting:  # the kernel as the dispatch layer sees it, counting variant look-ups
-        flat = None
-
-        @property
-        def serial(self):
-            calls.append("serial")
-            return real.serial
-
-        @property
-        def parallel(self):
-            calls.append("parallel")
-            return real.parallel
-
-    monkeypatch.setattr(_kt, name, Counting())
+    monkeypatch.setattr(_kt, name, counting_kernel(getattr(_kt, name), calls))
     keys, times = ragged(50, seed=19)
     qk.sample_tracks(
         keys, times, np.linspace(0, 3, 40), method=["slerp", "squad"] * 25, velocity=velocity

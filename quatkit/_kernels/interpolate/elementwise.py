@@ -40,7 +40,7 @@ def chunks(n):
 # compiles only the method it uses.
 
 
-# What the flat kernels return: the count of bad elements, plus REDO for each chunk in
+# What the flat kernels return: the count of bad elements, plus REDO (_jit.REDO) for each chunk in
 # which the fast path left elements to the exact one (inputs far from unit, t outside
 # [0, 1]: rare), flagged in ``flags`` (one int8 per element). The caller then runs
 # :func:`slerp_redo` / :func:`nlerp_redo` / :func:`squad_redo` with the same arguments:
