@@ -153,27 +153,30 @@ def test_from_matrix_flat_form_gives_the_same_bits_and_flags(n, dtype):
     assert np.allclose(np.abs((good * want).sum(-1)), 1.0, atol=1e-6)
 
 
+def _far_scales(n, dtype, base):
+    """Row scales ``base`` with some whose squared norm under- or overflows in ``dtype``."""
+    big, tiny = (1e30, 1e-30) if dtype == np.float32 else (1e200, 1e-200)
+    scale = base.copy()
+    scale[3::97] = big
+    scale[5::89] = tiny
+    return scale
+
+
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("n", [64, 1000, 9000])
 @pytest.mark.parametrize("in_place", [False, True])
 def test_rotate_rows_the_flat_loop_leaves_are_redone_in_place_or_not(n, dtype, in_place):
-    # quaternions whose squared norm under- or overflows (and a float32 result that
-    # overflows) are left by the flat loop to its row-by-row pass
+    # quaternions whose squared norm under- or overflows are left by the flat loop to
+    # its row-by-row pass
     rng = np.random.default_rng(n)
     q = qk.random(n, rng=rng)
     v = rng.standard_normal((n, 3))
-    big, tiny = (1e30, 1e-30) if dtype == np.float32 else (1e200, 1e-200)
-    scale = np.ones((n, 1))
-    scale[3 :: 97] = big
-    scale[5 :: 89] = tiny
     want = qk.rotate(q, v).astype(dtype)
-    qs, vs = (q * scale).astype(dtype), v.astype(dtype)
-    if dtype == np.float32:
-        vs[n // 2] = want[n // 2] = 3e38 * np.array([1.0, 0.0, 0.0])
-        qs[n // 2] = want[n // 2] = 0  # the identity at n // 2 after the next line
-        qs[n // 2, 3] = 1.0
-        want = want.copy()
-        want[n // 2] = vs[n // 2]
+    qs = (q * _far_scales(n, dtype, np.ones((n, 1)))).astype(dtype)
+    vs = v.astype(dtype)
+    if dtype == np.float32:  # a vector near float32's largest, by the identity
+        qs[n // 2] = (0.0, 0.0, 0.0, 1.0)
+        vs[n // 2] = want[n // 2] = (3e38, 0.0, 0.0)
     keep = qs.copy()
     got = qk.rotate(qs, vs, out=vs) if in_place else qk.rotate(qs, vs)
     if in_place:
@@ -192,11 +195,7 @@ def test_rotate_rows_the_flat_loop_leaves_are_redone_in_place_or_not(n, dtype, i
 def test_normalize_rows_the_flat_loop_leaves_are_redone_in_place_or_not(n, dtype, in_place):
     rng = np.random.default_rng(n)
     q = qk.random(n, rng=rng)
-    big, tiny = (1e30, 1e-30) if dtype == np.float32 else (1e200, 1e-200)
-    scale = rng.uniform(0.5, 2.0, (n, 1))
-    scale[3::97] = big
-    scale[5::89] = tiny
-    qs = (q * scale).astype(dtype)
+    qs = (q * _far_scales(n, dtype, rng.uniform(0.5, 2.0, (n, 1)))).astype(dtype)
     want = q.astype(dtype)
     got = qk.normalize(qs, out=qs) if in_place else qk.normalize(qs)
     assert (got is qs) == in_place
