@@ -9,6 +9,7 @@ Sub-commands live in their own modules and register themselves through a
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
@@ -144,5 +145,28 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def console() -> int:
+    """The ``quatkit`` program (its console script and ``python -m quatkit``): :func:`main`
+    on ``sys.argv``, then a quick way out of the process.
+
+    Once numba has loaded its registries the interpreter holds some hundreds of thousands
+    of objects, and the garbage collection CPython runs while it shuts down walks all of
+    them: 0.10-0.14 s of a 0.8 s ``quatkit rotate`` of a 10-point file, after the command
+    has finished (AMD EPYC Zen 3; ``python -c "import numba; <first use>; import gc;
+    gc.freeze()"`` 0.61 s wall against 0.73 s without the freeze). The command's files are
+    written and closed and its summary printed by then, so the objects are frozen (the
+    shutdown's collection skips them) after stdout and stderr are flushed; ``atexit``
+    handlers still run. :func:`main` itself, called in a process that goes on, leaves the
+    collector alone."""
+    status = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):  # closed or replaced by the caller
+            pass
+    gc.freeze()
+    return status
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console())

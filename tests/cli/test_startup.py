@@ -71,6 +71,34 @@ def test_help_loads_neither_numpy_nor_numba(command):
     assert json.loads(out) == [0, [], True]
 
 
+def test_the_program_freezes_the_collector_only_on_its_way_out(tmp_path):
+    """``python -m quatkit`` (and the console script, the same ``console``) leaves the
+    shutdown's garbage collection nothing to walk, after its output is complete; ``main``
+    called in a process that goes on leaves the collector alone."""
+    import numpy as np
+
+    src, dst = tmp_path / "p.npy", tmp_path / "out.npy"
+    pts = np.random.default_rng(3).standard_normal((10, 3))
+    np.save(src, pts)
+    args = ["rotate", str(src), "-o", str(dst), "--rotvec", "0,0,1.5"]
+    out = run_py(
+        "import gc, json, sys\n"
+        "from quatkit.cli import main, console\n"
+        f"status = main({args + ['--force']!r})\n"
+        "frozen_after_main = gc.get_freeze_count()\n"
+        f"sys.argv = ['quatkit'] + {args + ['--force']!r}\n"
+        "status2 = console()\n"
+        "print(json.dumps([status, frozen_after_main, status2, gc.get_freeze_count() > 0]))\n"
+    )
+    assert json.loads(out.splitlines()[-1]) == [0, 0, 0, True]
+    r = subprocess.run([sys.executable, "-m", "quatkit", *args, "--force"],
+                       capture_output=True, text=True, timeout=900)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "rotated 10 points" in r.stdout + r.stderr
+    want = quatkit.rotate(quatkit.from_rotvec(np.array([0.0, 0.0, 1.5])), pts)
+    np.testing.assert_allclose(np.load(dst), want, rtol=0, atol=1e-15)
+
+
 def test_a_sub_command_that_cannot_be_imported_is_an_error(monkeypatch):
     monkeypatch.setitem(cli.COMMANDS, "broken", "quatkit._no_such_module")
     with pytest.raises(ModuleNotFoundError, match="quatkit._no_such_module"):
