@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation as R
 from scipy.spatial.transform import Slerp
 
 import quatkit as qk
-from quatkit._kernels._jit import PARALLEL_THRESHOLD
+from quatkit._kernels._jit import PARALLEL_THRESHOLD, REDO
 from quatkit._kernels.interpolate import elementwise as _ki
 from tests import naive
 from tests.helpers import rand_quat, same_rotation, tol
@@ -154,6 +154,43 @@ def test_mixed_fast_and_slow_elements_in_one_chunk(fn, ref, n):
     same_rotation(r, want, 1e-12)
     # the elements the fast path covers keep its bits
     np.testing.assert_array_equal(r[untouched], plain[untouched])
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize(
+    "n", [1, _ki.SLERP_BLOCK - 1, _ki.SLERP_BLOCK, _ki.SLERP_BLOCK + 1, 3 * _ki.SLERP_BLOCK + 77]
+)
+def test_the_block_passes_give_the_bits_and_flags_of_one_element_at_a_time(n, dtype):
+    # _slerp_flat splits the fast path into three passes over blocks; each element must
+    # come out as the one-element path (the scalar slerp of the 2-D kernel) gives it,
+    # bit for bit, with the same flags, across block ends and for every kind of element
+    rng = np.random.default_rng(n)
+    a = qk.random(n, rng=rng).astype(dtype)
+    b = qk.random(n, rng=rng).astype(dtype)
+    t = rng.uniform(0.0, 1.0, n).astype(dtype)
+    a[::3] *= dtype(1.00002)  # near unit: the series scales
+    b[1::4] *= dtype(0.99997)
+    b[2::5] = a[2::5]  # θ = 0
+    b[3::7] = -a[3::7]  # the same rotation, the other sign
+    t[::11] = 0.0
+    t[1::13] = 1.0
+    t[2::17] = 1.5  # outside [0, 1]: flagged for the exact path
+    a[4::19] *= dtype(2.0)  # far from unit: flagged too
+    a[5::23] = 0.0  # not a rotation
+    of = np.empty((n, 4), dtype)
+    flags = np.empty(n, np.int8)
+    got = _ki._slerp_flat(a.reshape(-1), b.reshape(-1), t, of.reshape(-1), flags)
+    bad = 0
+    for i in range(n):
+        r, ok = _ki.slerp_call(tuple(a[i]), tuple(b[i]), t[i])
+        fast = flags[i] & 2 == 0
+        bad += 0 if ok else 1
+        assert (flags[i] & 1 == 0) == ok, i
+        if fast:
+            assert np.asarray(r, dtype).tobytes() == of[i].tobytes(), i
+    assert got % REDO == bad
+    assert (got >= REDO) == bool((flags & 2).any())
+    assert (flags[2::17] & 2).all() and (flags[4::19] & 2).all() and (flags[5::23] & 1).all()
 
 
 def test_constant_angular_speed():

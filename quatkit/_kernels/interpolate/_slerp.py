@@ -45,8 +45,8 @@ def unit_tol(x):
 
 
 @inline
-def pair_angle(a, b):
-    """The angle θ in [0, π/2] between unit 4-tuples with ``a·b ≥ 0``, and ``sin θ``.
+def chord_tan(a, b):
+    """``(tan(θ/4), sin θ)`` of unit 4-tuples with ``a·b ≥ 0`` (θ in [0, π/2]).
 
     From the chords ``dm = |a - b| = 2 sin(θ/2)`` and ``dp = |a + b| = 2 cos(θ/2)``:
     ``tan(θ/4) = sin(θ/2) / (1 + cos(θ/2)) = dm / (2 + dp)``, at most tan(π/8), and
@@ -57,7 +57,16 @@ def pair_angle(a, b):
     dm = math.sqrt(mx * mx + my * my + mz * mz + mw * mw)
     dp = math.sqrt(px * px + py * py + pz * pz + pw * pw)
     T = type(dm)
-    return T(4.0) * atan_poly(dm / (T(2.0) + dp)), dm * dp * T(0.5)
+    return dm / (T(2.0) + dp), dm * dp * T(0.5)
+
+
+@inline
+def pair_angle(a, b):
+    """The angle θ in [0, π/2] between unit 4-tuples with ``a·b ≥ 0``, and ``sin θ``
+    (:func:`chord_tan`)."""
+    z, sin_theta = chord_tan(a, b)
+    T = type(z)
+    return T(4.0) * atan_poly(z), sin_theta
 
 
 @inline
@@ -88,11 +97,12 @@ def slerp_weights(theta, sin_theta, t):
 
 
 @inline
-def prep_fast(a, b):
-    """Both quaternions unit, ``b`` on the side of ``a`` (the shortest way), whether both
-    name rotations, and whether both were within 1e-4 of unit norm: only then is
-    ``1/√(1+δ)`` by its series to δ³ exact (to 3e-17). Input unit to rounding is used bit
-    for bit."""
+def fast_scales(a, b):
+    """The factors that make ``a`` and ``b`` unit, ``b`` on the side of ``a`` (the
+    shortest way): ``(sa, ±sb, valid, near)``, with whether both name rotations and
+    whether both were within 1e-4 of unit norm: only then is ``1/√(1+δ)`` by its series
+    to δ³ exact (to 3e-17). Input unit to rounding gets the factor 1 (used bit for
+    bit)."""
     T = type(a[0] + b[0])
     one = T(1.0)
     zero = T(0.0)
@@ -105,16 +115,16 @@ def prep_fast(a, b):
     sb = one - db * (T(0.5) - db * (T(0.375) - db * T(0.3125)))
     sa = one if abs(da) <= tol else sa
     sb = one if abs(db) <= tol else sb
-    ax, ay, az, aw = ax * sa, ay * sa, az * sa, aw * sa
-    sb = -sb if ax * bx + ay * by + az * bz + aw * bw < zero else sb
+    sb = -sb if (ax * sa) * bx + (ay * sa) * by + (az * sa) * bz + (aw * sa) * bw < zero else sb
     ok = (da > -one) & (da < T(math.inf)) & (db > -one) & (db < T(math.inf))
     near = (abs(da) <= T(_NEAR_UNIT)) & (abs(db) <= T(_NEAR_UNIT))
-    return (ax, ay, az, aw), (bx * sb, by * sb, bz * sb, bw * sb), ok, near
+    return sa, sb, ok, near
 
 
 @inline
 def prep_pair(a, b):
-    """As :func:`prep_fast` for any non-zero input (divides by the norm)."""
+    """``a`` and ``b`` unit (divided by their norms), ``b`` on the side of ``a``, and
+    whether both name rotations: :func:`fast_scales` for any non-zero input."""
     T = type(a[0] + b[0])
     one = T(1.0)
     zero = T(0.0)
@@ -144,8 +154,10 @@ def combine(w0, a, w1, b):
 @inline
 def slerp_fast(a, b, t):
     """Shortest-path slerp: ``(result, inputs valid, fast path applied)``."""
-    p, q, ok, near = prep_fast(a, b)
-    T = type(p[0])
+    sa, sb, ok, near = fast_scales(a, b)
+    T = type(sa)
+    p = (T(a[0]) * sa, T(a[1]) * sa, T(a[2]) * sa, T(a[3]) * sa)
+    q = (T(b[0]) * sb, T(b[1]) * sb, T(b[2]) * sb, T(b[3]) * sb)
     tt = T(t)
     theta, sin_theta = pair_angle(p, q)
     w0, w1 = slerp_weights(theta, sin_theta, tt)
@@ -213,8 +225,10 @@ def unit_or_scaled(r):
 @inline
 def nlerp_fast(a, b, t):
     """Shortest-path normalised lerp: ``(result, inputs valid, fast path applied)``."""
-    p, q, ok, near = prep_fast(a, b)
-    T = type(p[0])
+    sa, sb, ok, near = fast_scales(a, b)
+    T = type(sa)
+    p = (T(a[0]) * sa, T(a[1]) * sa, T(a[2]) * sa, T(a[3]) * sa)
+    q = (T(b[0]) * sb, T(b[1]) * sb, T(b[2]) * sb, T(b[3]) * sb)
     tt = T(t)
     u = T(1.0) - tt
     r = unit_or_scaled(

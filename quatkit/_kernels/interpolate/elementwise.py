@@ -15,14 +15,17 @@ from numba import prange
 
 from .._jit import REDO, batch, flat_twin, scalar, serial
 from .._layout import put4, put_quat, quat_row, row4
+from .._mathfn import atan_poly
 from .._scalar import finite4, qexp, qmul, valid_rotation
 from ._slerp import (
+    chord_tan,
+    fast_scales,
     nlerp_call,
     nlerp_exact_call,
     nlerp_fast,
     slerp_call,
     slerp_exact_call,
-    slerp_fast,
+    slerp_weights,
 )
 
 # Work is split into chunks: the prange loop hands out chunks to threads and each chunk
@@ -48,21 +51,65 @@ def chunks(n):
 # slerp's first-call compile time).
 
 
+# Slerp's fast path in three passes over blocks of SLERP_BLOCK elements: (1) the scales
+# that make both inputs unit and put b on a's side, the chords' tan(θ/4) and sin θ (two
+# square roots and a division) and the flags; (2) θ from tan(θ/4); (3) the weights and
+# the result, from the inputs again. The same arithmetic as one loop over slerp_fast,
+# bit for bit. One loop is a single chain of dependent operations some 230 cycles long
+# per vector of elements, and its ~290 instructions fill the out-of-order window, so the
+# core waited on one element at a time; three short loops overlap their iterations.
+# The kernel alone, one thread, 2048 elements, alternating with the one-loop form:
+# float64 18.5 -> 13.5 ns an element, float32 9.4 -> 8.3 (AMD EPYC Zen 3).
+SLERP_BLOCK = 256
+
+
 @serial
 def _slerp_flat(af, bf, t, of, flags):
     # Indices from 0 (not from a chunk start) let LLVM prove them non-negative, which it
-    # needs to drop numba's wraparound of negative indices and vectorise. Flags go to an
-    # int8 array: an int64 counter in the loop would halve the float32 vector length.
-    for i in range(t.shape[0]):
-        j = 4 * i
-        p = (af[j], af[j + 1], af[j + 2], af[j + 3])
-        q = (bf[j], bf[j + 1], bf[j + 2], bf[j + 3])
-        r, ok, fast = slerp_fast(p, q, t[i])
-        of[j] = r[0]
-        of[j + 1] = r[1]
-        of[j + 2] = r[2]
-        of[j + 3] = r[3]
-        flags[i] = (0 if ok else 1) + (0 if fast else 2)
+    # needs to drop numba's wraparound of negative indices and vectorise: each block's
+    # arrays are views. Flags go to an int8 array: an int64 counter in the loop would
+    # halve the float32 vector length.
+    n = t.shape[0]
+    k = min(n, SLERP_BLOCK)
+    zs = np.empty(k, of.dtype)  # tan(θ/4), then θ
+    ss = np.empty(k, of.dtype)  # sin θ
+    sas = np.empty(k, of.dtype)  # the scale of a
+    sbs = np.empty(k, of.dtype)  # the signed scale of b
+    for lo in range(0, n, SLERP_BLOCK):
+        m = min(SLERP_BLOCK, n - lo)
+        a = af[4 * lo : 4 * (lo + m)]
+        b = bf[4 * lo : 4 * (lo + m)]
+        tv = t[lo : lo + m]
+        o = of[4 * lo : 4 * (lo + m)]
+        fl = flags[lo : lo + m]
+        for i in range(m):
+            p = (a[4 * i], a[4 * i + 1], a[4 * i + 2], a[4 * i + 3])
+            q = (b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3])
+            sa, sb, ok, near = fast_scales(p, q)
+            T = type(sa)
+            z, st = chord_tan(
+                (T(p[0]) * sa, T(p[1]) * sa, T(p[2]) * sa, T(p[3]) * sa),
+                (T(q[0]) * sb, T(q[1]) * sb, T(q[2]) * sb, T(q[3]) * sb),
+            )
+            zs[i] = z
+            ss[i] = st
+            sas[i] = sa
+            sbs[i] = sb
+            tt = T(tv[i])
+            inside = (tt >= T(0.0)) & (tt <= T(1.0))  # NaN is outside
+            fl[i] = (0 if ok & (tt - tt == T(0.0)) else 1) + (0 if near & inside else 2)
+        for i in range(m):
+            T = type(zs[i])
+            zs[i] = T(4.0) * atan_poly(zs[i])
+        for i in range(m):
+            sa = sas[i]
+            sb = sbs[i]
+            T = type(sa)
+            w0, w1 = slerp_weights(zs[i], ss[i], T(tv[i]))
+            o[4 * i] = w0 * (T(a[4 * i]) * sa) + w1 * (T(b[4 * i]) * sb)
+            o[4 * i + 1] = w0 * (T(a[4 * i + 1]) * sa) + w1 * (T(b[4 * i + 1]) * sb)
+            o[4 * i + 2] = w0 * (T(a[4 * i + 2]) * sa) + w1 * (T(b[4 * i + 2]) * sb)
+            o[4 * i + 3] = w0 * (T(a[4 * i + 3]) * sa) + w1 * (T(b[4 * i + 3]) * sb)
     return _tally(flags)
 
 
