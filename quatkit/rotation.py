@@ -227,7 +227,8 @@ def to_axis_angle(q, degrees: bool = False) -> tuple[np.ndarray, np.ndarray]:
     ang = empty(bshape, qa.dtype)
     n = ang.size
     if n:
-        if run(_k.to_axis_angle, n, qa.reshape(-1, 4), axis.reshape(-1, 3), ang.reshape(-1), scale):
+        if rows(_k.to_axis_angle, n, (qa.reshape(-1, 4),), axis.reshape(-1, 3), ang.reshape(-1),
+                scale):  # fmt: skip
             raise_bad_quat(qa, "q")
     return axis, (ang[()] if ang.ndim == 0 else ang)
 

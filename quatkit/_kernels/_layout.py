@@ -124,3 +124,50 @@ def _batch_step(q, a):
     if q.ndim == 1:
         return lambda q, a: 1
     return lambda q, a: 1 if a.shape[0] > 1 else 0
+
+
+# The same pair for batches of 3-vectors (rotation vectors, axes, points): flat, the
+# ``(3 n,)`` view of a C-contiguous ``(n, 3)`` array, or any 2-D view.
+
+
+def vec3_row(v, r):  # pragma: no cover - replaced in compiled code
+    """Row ``r`` of a flat or 2-D batch of 3-vectors as three float64s."""
+    raise NotImplementedError
+
+
+def put_vec3(v, r, x, y, z):  # pragma: no cover - replaced in compiled code
+    """``v[r] = (x, y, z)`` for a flat or 2-D batch of 3-vectors."""
+    raise NotImplementedError
+
+
+@overload(vec3_row, inline="always")
+def _vec3_row(v, r):
+    if v.ndim == 1:
+
+        def flat(v, r):
+            j = 3 * r
+            return float(v[j]), float(v[j + 1]), float(v[j + 2])
+
+        return flat
+
+    return lambda v, r: (float(v[r, 0]), float(v[r, 1]), float(v[r, 2]))
+
+
+@overload(put_vec3, inline="always")
+def _put_vec3(v, r, x, y, z):
+    if v.ndim == 1:
+
+        def flat(v, r, x, y, z):
+            j = 3 * r
+            v[j] = x
+            v[j + 1] = y
+            v[j + 2] = z
+
+        return flat
+
+    def rows(v, r, x, y, z):
+        v[r, 0] = x
+        v[r, 1] = y
+        v[r, 2] = z
+
+    return rows

@@ -8,6 +8,7 @@ import numpy as np
 from numba import prange
 
 from ._jit import REDO, batch, flat_twin, inline, scalar, serial
+from ._layout import batch_step, put_quat, put_vec3, quat_count, quat_row, vec3_row
 from ._layout import row_step as _step
 from ._mathfn import _libm_atan2, atan2, atan2_into, sincos_into
 from ._scalar import finite3, pow2_scaled, qrotate, qrotate_t, valid_rotation
@@ -541,10 +542,18 @@ def _fin3(x, y, z):
     return (x - x == 0.0) & (y - y == 0.0) & (z - z == 0.0)
 
 
+# The conversions below take their batches flat (the ``(c n,)`` views of C-contiguous
+# ones: each is its own flat twin) or as any 2-D views (``vec3_row``, ``quat_row`` and
+# their ``put_*``, resolved by the arrays' types when a kernel compiles). Flat, the
+# loops' loads and stores have constant strides and the per-row passes vectorise; with
+# 2-D views only the first pass did (from_rotvec at 2048 rows, one thread: 8.1 -> 5.5 ns
+# a row, the same bits; AMD EPYC Zen 3).
+
+
 @batch
 def from_rotvec(rv, out, scale):
     """``scale`` converts the input unit to radians (1 or π/180)."""
-    n = out.shape[0]
+    n = quat_count(out)
     bad = 0
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
@@ -554,22 +563,24 @@ def from_rotvec(rv, out, scale):
         cs = np.empty(m)
         nb = 0
         for i in range(m):
-            x, y, z = scale * rv[lo + i, 0], scale * rv[lo + i, 1], scale * rv[lo + i, 2]
+            x, y, z = vec3_row(rv, lo + i)
+            x, y, z = scale * x, scale * y, scale * z
             nb += 0 if _fin3(x, y, z) else 1
             h[i] = 0.5 * math.sqrt(x * x + y * y + z * z)
         sincos_into(h, sn, cs)
         for i in range(m):
-            x, y, z = scale * rv[lo + i, 0], scale * rv[lo + i, 1], scale * rv[lo + i, 2]
+            x, y, z = vec3_row(rv, lo + i)
+            x, y, z = scale * x, scale * y, scale * z
             th = 2.0 * h[i]  # exact: the θ of the first pass
             # sin(θ/2)/θ by its series for θ ≤ 1e-3, as scipy does (error below 1e-19)
             t2 = th * th
             k = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0 if th <= 1e-3 else sn[i] / th
-            out[lo + i, 0] = k * x
-            out[lo + i, 1] = k * y
-            out[lo + i, 2] = k * z
-            out[lo + i, 3] = cs[i]
+            put_quat(out, lo + i, k * x, k * y, k * z, cs[i])
         bad += nb
     return bad
+
+
+flat_twin(from_rotvec, from_rotvec, min_rows=64, streams=False)
 
 
 @scalar
@@ -596,7 +607,7 @@ def _half_angles(q, lo, m):
 def to_rotvec(q, out, scale):
     """Rotation vector of ``q/‖q‖`` with angle in [0, π]; ``scale`` converts radians to
     the output unit."""
-    n = out.shape[0]
+    n = quat_count(q)
     bad = 0
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
@@ -607,20 +618,19 @@ def to_rotvec(q, out, scale):
             r = ys[i]
             # θ = 2 atan2(r, w); θ / sin(θ/2) = θ ‖q‖ / r, exact for every r > 0
             k = scale * 2.0 * at[i] / r if r > 0.0 else scale * 2.0 / w
-            out[lo + i, 0] = k * x
-            out[lo + i, 1] = k * y
-            out[lo + i, 2] = k * z
+            put_vec3(out, lo + i, k * x, k * y, k * z)
         nb = 0
         for i in range(m):  # rare: norms whose squares under- or overflow, and bad rows
             if far[i]:
                 ok, x, y, z, w, r, t = _scaled_angle_row(q, lo + i)
                 nb += 0 if ok else 1
                 k = scale * 2.0 * t / r if r > 0.0 else scale * 2.0 / w
-                out[lo + i, 0] = k * x
-                out[lo + i, 1] = k * y
-                out[lo + i, 2] = k * z
+                put_vec3(out, lo + i, k * x, k * y, k * z)
         bad += nb
     return bad
+
+
+flat_twin(to_rotvec, to_rotvec, min_rows=64, streams=False)
 
 
 @inline
@@ -643,7 +653,7 @@ _TINY64, _HUGE64 = 2.0**-960, 2.0**960
 def _scaled_angle_row(q, i):
     """Row ``i`` scaled exactly by a power of two, flipped to ``w >= 0``: ``(valid, x, y,
     z, w, r, θ/2)`` with ``r = |(x, y, z)|`` (valid: neither zero nor non-finite)."""
-    x, y, z, w = pow2_scaled((q[i, 0], q[i, 1], q[i, 2], q[i, 3]))
+    x, y, z, w = pow2_scaled(quat_row(q, i))
     ok = valid_rotation((x, y, z, w))
     if w < 0.0:
         x, y, z, w = -x, -y, -z, -w
@@ -654,15 +664,15 @@ def _scaled_angle_row(q, i):
 @inline
 def _row_pos(q, i):
     """Row ``i`` in float64, flipped to ``w >= 0``."""
-    x, y, z, w = float(q[i, 0]), float(q[i, 1]), float(q[i, 2]), float(q[i, 3])
+    x, y, z, w = quat_row(q, i)
     s = -1.0 if w < 0.0 else 1.0
     return s * x, s * y, s * z, s * w
 
 
 @batch
 def from_axis_angle(axis, ang, out, scale):
-    sa, st = _step(axis), _step(ang)
-    n = out.shape[0]
+    sa, st = batch_step(out, axis), batch_step(out, ang)
+    n = quat_count(out)
     bad = 0
     for blk in prange((n + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
@@ -672,23 +682,21 @@ def from_axis_angle(axis, ang, out, scale):
         cs = np.empty(m)
         nb = 0
         for j in range(m):
-            i = (lo + j) * sa
-            x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
+            x, y, z = vec3_row(axis, (lo + j) * sa)
             th = scale * ang[(lo + j) * st]
             n2 = x * x + y * y + z * z
             nb += 0 if (n2 > 0.0) & (n2 < math.inf) & (th - th == 0.0) else 1
             h[j] = 0.5 * th
         sincos_into(h, sn, cs)
         for j in range(m):
-            i = (lo + j) * sa
-            x, y, z = float(axis[i, 0]), float(axis[i, 1]), float(axis[i, 2])
+            x, y, z = vec3_row(axis, (lo + j) * sa)
             k = sn[j] / math.sqrt(x * x + y * y + z * z)
-            out[lo + j, 0] = k * x
-            out[lo + j, 1] = k * y
-            out[lo + j, 2] = k * z
-            out[lo + j, 3] = cs[j]
+            put_quat(out, lo + j, k * x, k * y, k * z, cs[j])
         bad += nb
     return bad
+
+
+flat_twin(from_axis_angle, from_axis_angle, min_rows=64, streams=False)
 
 
 @batch
@@ -706,9 +714,8 @@ def to_axis_angle(q, axis, ang, scale):
             ang[lo + i] = scale * 2.0 * at[i]
             pos = r > 0.0
             rr = r if pos else 1.0
-            axis[lo + i, 0] = x / rr if pos else 1.0
-            axis[lo + i, 1] = y / rr if pos else 0.0
-            axis[lo + i, 2] = z / rr if pos else 0.0
+            put_vec3(axis, lo + i, x / rr if pos else 1.0, y / rr if pos else 0.0,
+                     z / rr if pos else 0.0)  # fmt: skip
         nb = 0
         for i in range(m):  # rare: norms whose squares under- or overflow, and bad rows
             if far[i]:
@@ -717,11 +724,13 @@ def to_axis_angle(q, axis, ang, scale):
                 ang[lo + i] = scale * 2.0 * t
                 pos = r > 0.0
                 rr = r if pos else 1.0
-                axis[lo + i, 0] = x / rr if pos else 1.0
-                axis[lo + i, 1] = y / rr if pos else 0.0
-                axis[lo + i, 2] = z / rr if pos else 0.0
+                put_vec3(axis, lo + i, x / rr if pos else 1.0, y / rr if pos else 0.0,
+                         z / rr if pos else 0.0)  # fmt: skip
         bad += nb
     return bad
+
+
+flat_twin(to_axis_angle, to_axis_angle, min_rows=64, streams=False)  # (the axes are its out)
 
 
 @batch

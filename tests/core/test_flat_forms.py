@@ -1,6 +1,7 @@
-"""The exp, log and power kernels are their own flat twins: a full C-contiguous batch
-runs the flat form (the loops vectorise), any other view the 2-D form; both give the
-same bits, in both dtypes, with and without broadcasting."""
+"""The exp, log and power kernels, and those of rotation vectors and axis-angle pairs,
+are their own flat twins: a full C-contiguous batch runs the flat form (the loops
+vectorise), any other view the 2-D form; both give the same bits, in both dtypes, with
+and without broadcasting."""
 
 from __future__ import annotations
 
@@ -56,6 +57,48 @@ def test_the_kernels_are_registered_as_their_own_flat_twins():
     q, t = _batch(np.float64, 200)
     qk.power(q, t)
     assert any(s[0].ndim == 1 for s in K.power.serial.signatures)
+
+
+def _conversion_inputs(dtype, n):
+    rng = np.random.default_rng(n)
+    q, _ = _batch(dtype, n)
+    q[3::53] = [0.0, 0.0, 0.0, 1.0]  # the identity: no axis
+    q[4::59] *= np.float32(1e-30)  # far norms: the rescaled pass
+    v = rng.uniform(-4.0, 4.0, (n, 3))
+    v[::7] *= 1e-5  # small angles: the series
+    v[1::61] = 0.0
+    return q, v.astype(dtype), rng.uniform(-7.0, 7.0, n).astype(dtype)
+
+
+# Rotation vectors and axis-angle pairs: each kernel is its own flat twin too.
+_CONVERSIONS = {
+    "from_rotvec": lambda q, v, t: (qk.from_rotvec(v),),
+    "from_rotvec degrees": lambda q, v, t: (qk.from_rotvec(v, degrees=True),),
+    "to_rotvec": lambda q, v, t: (qk.to_rotvec(q),),
+    "from_axis_angle": lambda q, v, t: (qk.from_axis_angle(v, t),),
+    "to_axis_angle": lambda q, v, t: qk.to_axis_angle(q, degrees=True),
+}
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("n", [64, 1000, 5000])
+@pytest.mark.parametrize("op", sorted(_CONVERSIONS))
+def test_conversions_give_the_same_bits_flat_and_2d(op, n, dtype):
+    from quatkit._kernels import rotation as R
+
+    q, v, t = _conversion_inputs(dtype, n)
+    if op == "from_axis_angle":
+        v[1::61] = 1.0  # (a zero axis is refused)
+    fn = _CONVERSIONS[op]
+    flat = fn(q, v, t)
+    rows = fn(_strided(q), _strided(v), _strided(t))
+    for a, b in zip(flat, rows, strict=True):
+        assert a.dtype == b.dtype == dtype
+        assert np.array_equal(a.view(np.uint8), b.view(np.uint8))
+    kernel = getattr(R, op.split()[0])
+    assert kernel.flat is not None and kernel.flat.kernel is kernel
+    assert any(s[0].ndim == 1 for s in kernel.serial.signatures)  # the flat form ran
+    assert any(s[0].ndim == 2 for s in kernel.serial.signatures)
 
 
 # The common call (plain C-contiguous 2-D ndarrays, no ``out``) takes the dispatch's
