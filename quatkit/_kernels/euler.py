@@ -11,7 +11,7 @@ import numpy as np
 from numba import prange
 
 from ._jit import batch, clone, inline, scalar
-from ._layout import quat_row, quat_rows
+from ._layout import put_quat, quat_count, quat_row, quat_rows
 from ._layout import row_step as _step
 from ._mathfn import (
     atan2_into,
@@ -40,8 +40,9 @@ _C3 = False
 def from_euler(angles, axes, intrinsic, scale, out):
     """Compose elementary rotations: intrinsic ``e0 ⊗ e1 ⊗ e2``, extrinsic
     ``e2 ⊗ e1 ⊗ e0``. For three angles a row in a C-contiguous batch call
-    :data:`from_euler_c3` (the same bits)."""
-    n = out.shape[0]
+    :data:`from_euler_c3` (the same bits), which takes ``out`` flat (the ``(4 n,)`` view of a
+    C-contiguous batch: its stores vectorise)."""
+    n = quat_count(out)
     k = axes.shape[0]
     half = 0.5 * scale
     bad = 0
@@ -54,7 +55,7 @@ def from_euler(angles, axes, intrinsic, scale, out):
             # the block's angles are one contiguous run: the half angles' sines and
             # cosines in one pass (same bits as the three passes below)
             bad += sincos_scaled_into(angles[lo : lo + m].reshape(-1), half, sn, cs)
-            _compose3(sn, cs, axes[0], axes[1], axes[2], intrinsic, out[lo : lo + m])
+            _compose3(sn, cs, axes[0], axes[1], axes[2], intrinsic, quat_rows(out, lo, lo + m))
             continue
         h = np.empty(m * k)
         nb = 0
@@ -117,11 +118,12 @@ def _compose3(sn, cs, a0, a1, a2, intrinsic, out):
     ``e2 ⊗ e1 ⊗ e0`` in closed form, ``e_j`` the half-angle quaternion about axis
     ``a_j``. The products of the general loop without its terms that are zero, so the
     same values (`benchmarks/TUNING.md`, "from_euler closed form"); the axis order enters
-    as the sign of ``e_a0 × e_a1`` and as selects that place the components."""
+    as the sign of ``e_a0 × e_a1`` and as selects that place the components. ``out``
+    flat or 2-D (:func:`put_quat`)."""
     even = (a1 - a0) % 3 == 1  # e_a0 × e_a1 = +e_k, k the third axis
     sg = 1.0 if even == intrinsic else -1.0  # the reversed product flips every cross term
     proper = a0 == a2
-    for i in range(out.shape[0]):
+    for i in range(quat_count(out)):
         s0, s1, s2 = sn[3 * i], sn[3 * i + 1], sn[3 * i + 2]
         c0, c1, c2 = cs[3 * i], cs[3 * i + 1], cs[3 * i + 2]
         pw = c0 * c1  # e0 e1 (either order): w, a0, a1 and k components
@@ -138,10 +140,14 @@ def _compose3(sn, cs, a0, a1, a2, intrinsic, out):
             qi = pi * c2 + sg * (pj * s2)
             qj = pj * c2 - sg * (pi * s2)
             qk = pw * s2 + pk * c2
-        out[i, 0] = qi if a0 == 0 else (qj if a1 == 0 else qk)
-        out[i, 1] = qi if a0 == 1 else (qj if a1 == 1 else qk)
-        out[i, 2] = qi if a0 == 2 else (qj if a1 == 2 else qk)
-        out[i, 3] = qw
+        put_quat(
+            out,
+            i,
+            qi if a0 == 0 else (qj if a1 == 0 else qk),
+            qi if a0 == 1 else (qj if a1 == 1 else qk),
+            qi if a0 == 2 else (qj if a1 == 2 else qk),
+            qw,
+        )
 
 
 @inline

@@ -101,6 +101,23 @@ def test_conversions_give_the_same_bits_flat_and_2d(op, n, dtype):
     assert any(s[0].ndim == 2 for s in kernel.serial.signatures)
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("n", [1, 1000, 5000])
+@pytest.mark.parametrize("seq", ["xyz", "ZXZ", "yxz", "XYX"])
+def test_from_euler_three_angles_flat_result_and_general_kernel_same_bits(seq, n, dtype):
+    # C-contiguous angles take from_euler_c3, which writes the result flat; a strided
+    # view of the same angles takes the general kernel (2-D result)
+    from quatkit._kernels import euler as E
+
+    e = np.random.default_rng(n).uniform(-7.0, 7.0, (n, 3)).astype(dtype)
+    c3 = qk.from_euler(seq, e, degrees=n == 1000)
+    general = qk.from_euler(seq, _strided(e), degrees=n == 1000)
+    assert c3.dtype == general.dtype == dtype
+    assert np.array_equal(c3.view(np.uint8), general.view(np.uint8))
+    assert all(s[-1].ndim == 1 for s in E.from_euler_c3.serial.signatures)
+    assert all(s[-1].ndim == 2 for s in E.from_euler.serial.signatures)
+
+
 # The common call (plain C-contiguous 2-D ndarrays, no ``out``) takes the dispatch's
 # written-out flat path (``_dispatch.flat_rows``); any other view the general one. Both
 # must agree, at sizes on both sides of the flat twins' smallest batch (64 rows), of the
