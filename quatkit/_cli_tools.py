@@ -143,6 +143,11 @@ def warmup(verbose: bool = False, jobs: int = 1, times=None) -> tuple[int, int, 
     return by_workers + compiled - compiled0, loaded - loaded0, time.perf_counter() - t0
 
 
+# a batch size at or above every flat twin's smallest batch (quatkit._kernels._jit.FlatTwin
+# min_rows, at most 64) and below the threading threshold
+_WARM_MID = 256
+
+
 def _warm_unit_here(modname: str, dtype: str, verbose: bool) -> None:
     """One module's kernels for one dtype: serial and threaded sizes, and a second round
     with every output "large" and the 4K-aliasing exception off (it depends on where the
@@ -157,7 +162,13 @@ def _warm_unit_here(modname: str, dtype: str, verbose: bool) -> None:
     try:
         for stream_bytes, alias_near in ((limit, near), (0, 0)):
             _store.STREAM_BYTES, _store._ALIAS_NEAR = stream_bytes, alias_near
-            for n in (2, _jit.PARALLEL_THRESHOLD):
+            # serial 2-D kernels (below every flat twin's smallest batch), serial flat
+            # twins (a mid-size full batch) and threaded ones; only threaded calls
+            # stream, so the second round needs only the threaded size
+            sizes = (2, _WARM_MID, _jit.PARALLEL_THRESHOLD) if stream_bytes == limit else (
+                _jit.PARALLEL_THRESHOLD,
+            )
+            for n in sizes:
                 if verbose and stream_bytes == limit:
                     print(f"compiling {modname} {dtype} n={n}", flush=True)
                 fn(np.dtype(dtype), n)

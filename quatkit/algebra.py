@@ -285,6 +285,7 @@ def _warmup(dtype: np.dtype, n: int) -> None:
 
     threads.warm()  # the thread-id kernel of the dispatch layer's contention check
     multiply(q, p)
+    multiply(q[:1], p)  # a broadcast operand: the 2-D kernel, threaded at size
     conjugate(q)
     inverse(q)
     norm(q)
@@ -293,6 +294,7 @@ def _warmup(dtype: np.dtype, n: int) -> None:
     exp(q)
     log(q)
     power(q, np.full(n, 0.5, dtype))
+    power(q[:1], np.full(n, 0.5, dtype))
     angle(q)
     angle_between(q, p)
     canonical(q)

@@ -428,10 +428,12 @@ def _warmup(dtype: np.dtype, n: int) -> None:
     v = np.ones((n, 3), dtype)
     rotate(q, v)
     rotate(q[0], v)
+    rotate(q[:1], v)  # a batch of one quaternion broadcast: the 2-D paired kernel
     from_matrix(to_matrix(q))
     from_rotvec(to_rotvec(q))
     axis, ang = to_axis_angle(q)
     from_axis_angle(axis, ang)
+    from_axis_angle(axis[:1], ang)  # a broadcast axis: the 2-D kernel, threaded at size
     from_two_vectors(v, v[::-1].copy())
 
 

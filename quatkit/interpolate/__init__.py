@@ -34,6 +34,7 @@ def _warmup(dtype: np.dtype, n: int) -> None:
     t = np.linspace(0.0, 1.0, n + 1).astype(dtype)
     for fn in (elementwise.slerp, elementwise.nlerp):
         fn(q, p, t)
+        fn(q[:1], p, t)  # one start for many ends: a broadcast view, the strided kernel
         fn(q[:, None], p[None, :1], t[:, None])
     elementwise.squad(q, p, q, p, t)
     elementwise.squad(q[:1], p, q, p, t)  # broadcast: the strided kernel

@@ -168,7 +168,26 @@ lines += [" ".join(f"{x:.3f}" for x in row) for row in ang]
 with open(bvh, "w") as f:
     f.write("\\n".join(lines) + "\\n")
 assert main(["bake", bvh, "-o", os.path.join(folder, "walk.glb"), "--fps", "30"]) == 0
-seen["bake"] = list(names)
+seen["bake"], names[:] = list(names), []
+# library calls of a size between the serial flat kernels' smallest batch and the
+# threading threshold, and threaded calls that take the 2-D kernels (a broadcast
+# operand), in both precisions
+import quatkit as qk
+for dt in (np.float64, np.float32):
+    for n in (1000, 5000):
+        q = qk.random(n, rng=n).astype(dt)
+        p = qk.random(n, rng=n + 1).astype(dt)
+        v = np.random.default_rng(n).standard_normal((n, 3)).astype(dt)
+        t = np.linspace(0, 1, n).astype(dt)
+        qk.multiply(q, p), qk.multiply(q[:1], p), qk.rotate(q, v), qk.rotate(q[0], v)
+        qk.normalize(q), qk.conjugate(q), qk.inverse(q), qk.exp(q / 4), qk.log(q)
+        qk.power(q, t), qk.power(q[:1], t), qk.slerp(q, p, t), qk.nlerp(q, p, t)
+        qk.from_rotvec(qk.to_rotvec(q)), qk.from_axis_angle(*qk.to_axis_angle(q))
+        qk.from_axis_angle(v[:1], t), qk.to_matrix(q), qk.from_matrix(qk.to_matrix(q))
+        qk.from_euler("xyz", qk.to_euler(q, "xyz"))
+        qk.rotate(q[:1], v), qk.dot(q[:1], p), qk.rigid.apply(q[:1], v[:1], v)
+        qk.slerp(q[:1], p, t), qk.squad(q[:1], p, q, p, t)
+seen["library"] = list(names)
 print("RESULT " + json.dumps([compiled, loaded, seen]))
 """
 
@@ -184,7 +203,8 @@ def test_a_warm_process_compiles_nothing_after_warmup(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")][-1]
     compiled, loaded, seen = json.loads(line[len("RESULT "):])
-    assert seen == {"warmup": [], "rotate": [], "bake": []} and compiled == 0, seen
+    assert seen == {"warmup": [], "rotate": [], "bake": [], "library": []}, seen
+    assert compiled == 0
     assert loaded >= 80
 
 

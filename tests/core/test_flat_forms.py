@@ -83,39 +83,50 @@ _CONVERSIONS = {
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("n", [64, 1000, 5000])
 @pytest.mark.parametrize("op", sorted(_CONVERSIONS))
-def test_conversions_give_the_same_bits_flat_and_2d(op, n, dtype):
+def test_conversions_give_the_same_bits_flat_and_2d(op, n, dtype, monkeypatch):
     from quatkit._kernels import rotation as R
 
+    name = op.split()[0]
+    kernel = getattr(R, name)
+    assert kernel.flat is not None and kernel.flat.kernel is kernel
+    used = []  # look-ups of the 2-D kernel's variants (the flat twin's are not counted)
+    monkeypatch.setattr(R, name, counting_kernel(kernel, used))
     q, v, t = _conversion_inputs(dtype, n)
     if op == "from_axis_angle":
         v[1::61] = 1.0  # (a zero axis is refused)
     fn = _CONVERSIONS[op]
     flat = fn(q, v, t)
+    assert used == []  # the full C-contiguous batch took the flat form
     rows = fn(_strided(q), _strided(v), _strided(t))
+    assert used  # the views took the 2-D kernel
     for a, b in zip(flat, rows, strict=True):
         assert a.dtype == b.dtype == dtype
         assert np.array_equal(a.view(np.uint8), b.view(np.uint8))
-    kernel = getattr(R, op.split()[0])
-    assert kernel.flat is not None and kernel.flat.kernel is kernel
-    assert any(s[0].ndim == 1 for s in kernel.serial.signatures)  # the flat form ran
-    assert any(s[0].ndim == 2 for s in kernel.serial.signatures)
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("n", [1, 1000, 5000])
 @pytest.mark.parametrize("seq", ["xyz", "ZXZ", "yxz", "XYX"])
-def test_from_euler_three_angles_flat_result_and_general_kernel_same_bits(seq, n, dtype):
+def test_from_euler_three_angles_flat_result_and_general_kernel_same_bits(
+    seq, n, dtype, monkeypatch
+):
     # C-contiguous angles take from_euler_c3, which writes the result flat; a strided
     # view of the same angles takes the general kernel (2-D result)
     from quatkit._kernels import euler as E
 
+    c3_calls, general_calls = [], []
+    real_c3 = E.from_euler_c3
+    monkeypatch.setattr(E, "from_euler_c3", counting_kernel(real_c3, c3_calls))
+    monkeypatch.setattr(E, "from_euler", counting_kernel(E.from_euler, general_calls))
     e = np.random.default_rng(n).uniform(-7.0, 7.0, (n, 3)).astype(dtype)
     c3 = qk.from_euler(seq, e, degrees=n == 1000)
+    assert c3_calls and not general_calls
     general = qk.from_euler(seq, _strided(e), degrees=n == 1000)
+    assert general_calls and len(c3_calls) == 1
     assert c3.dtype == general.dtype == dtype
     assert np.array_equal(c3.view(np.uint8), general.view(np.uint8))
-    assert all(s[-1].ndim == 1 for s in E.from_euler_c3.serial.signatures)
-    assert all(s[-1].ndim == 2 for s in E.from_euler.serial.signatures)
+    sigs = real_c3.serial.signatures + real_c3.parallel.signatures
+    assert sigs and all(s[-1].ndim == 1 for s in sigs)  # its result is always flat
 
 
 # The common call (plain C-contiguous 2-D ndarrays, no ``out``) takes the dispatch's
@@ -288,3 +299,50 @@ def test_a_twin_that_counts_nothing_runs_alone(monkeypatch, one):
     got = rigid.apply(q[0] if one else q, t[0] if one else t, v)
     assert used == []  # only the flat twin ran
     np.testing.assert_allclose(got, qk.rotate(q, v) + t, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_layout_helpers_read_and_write_rows_flat_and_2d(dtype):
+    # the intrinsics of quatkit._kernels._layout: the same rows from a flat view, a 2-D
+    # array and a strided 2-D view, read in the array's precision, written in it
+    import numba
+
+    from quatkit._kernels._layout import (
+        batch_step,
+        put_quat,
+        put_vec3,
+        quat_count,
+        quat_row,
+        vec3_row,
+    )
+
+    @numba.njit
+    def copy_rows(q, v, qo, vo, one):
+        n = quat_count(q)
+        for r in range(n):
+            x, y, z, w = quat_row(q, r)
+            put_quat(qo, r, w, z, y, x)  # reversed: each component lands where it should
+            a, b, c = vec3_row(v, r)
+            put_vec3(vo, r, c, b, a)
+        return n, batch_step(q, one), batch_step(q, v), type(x)(0.5) + type(x)(1e-10)
+
+    rng = np.random.default_rng(5)
+    q = rng.standard_normal((37, 4)).astype(dtype)
+    v = rng.standard_normal((37, 3)).astype(dtype)
+    one = np.ones((1, 3), dtype)
+    flat = (q.ravel(), v.ravel(), np.empty(4 * 37, dtype), np.empty(3 * 37, dtype))
+    rows = (q, v, np.empty((37, 4), dtype), np.empty((37, 3), dtype))
+    wide_q, wide_v = _strided(q), _strided(v)
+    strided = (wide_q, wide_v, _strided(np.zeros_like(q)), _strided(np.zeros_like(v)))
+    n1, s1, t1, h1 = copy_rows(*flat, one)
+    n2, s2, t2, h2 = copy_rows(*rows, one)
+    n3, s3, t3, h3 = copy_rows(*strided, one)
+    assert (n1, n2, n3) == (37, 37, 37)
+    assert (s1, t1) == (1, 1)  # flat batches are full: step 1 for every operand
+    assert (s2, t2) == (s3, t3) == (0, 1)  # a 2-D batch of one row broadcasts
+    # read in the array's precision: 0.5 + 1e-10 rounds to 0.5 in float32 only
+    assert (h1 == 0.5) == (h2 == 0.5) == (h3 == 0.5) == (dtype == np.float32)
+    for qo, vo in ((flat[2].reshape(37, 4), flat[3].reshape(37, 3)), rows[2:], strided[2:]):
+        assert qo.dtype == vo.dtype == dtype
+        np.testing.assert_array_equal(qo, q[:, ::-1])
+        np.testing.assert_array_equal(vo, v[:, ::-1])

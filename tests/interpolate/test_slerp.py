@@ -188,6 +188,13 @@ def test_the_block_passes_give_the_bits_and_flags_of_one_element_at_a_time(n, dt
         assert (flags[i] & 1 == 0) == ok, i
         if fast:
             assert np.asarray(r, dtype).tobytes() == of[i].tobytes(), i
+    # the fast path is taken exactly where both inputs are within 1e-4 of unit norm and
+    # t is in [0, 1] (none of these inputs is near those limits)
+    da = np.abs(np.einsum("ij,ij->i", a, a) - 1.0)
+    db = np.abs(np.einsum("ij,ij->i", b, b) - 1.0)
+    want_fast = (da <= 1e-4) & (db <= 1e-4) & (t >= 0.0) & (t <= 1.0)
+    np.testing.assert_array_equal(flags & 2 == 0, want_fast)
+    assert 0 < want_fast.sum() < n or n == 1
     assert got % REDO == bad
     assert (got >= REDO) == bool((flags & 2).any())
     assert (flags[2::17] & 2).all() and (flags[4::19] & 2).all() and (flags[5::23] & 1).all()

@@ -124,7 +124,8 @@ def fast_scales(a, b):
 @inline
 def prep_pair(a, b):
     """``a`` and ``b`` unit (divided by their norms), ``b`` on the side of ``a``, and
-    whether both name rotations: :func:`fast_scales` for any non-zero input."""
+    whether both name rotations: the unit 4-tuples :func:`slerp_fast` makes with
+    :func:`fast_scales`, for any non-zero input."""
     T = type(a[0] + b[0])
     one = T(1.0)
     zero = T(0.0)
