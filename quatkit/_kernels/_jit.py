@@ -69,7 +69,46 @@ def _enable_cache(dispatcher) -> None:
         dispatcher.enable_caching()
     except Exception:  # no writable cache location: compile in memory only
         return
+    _stamp_with_helpers(dispatcher)
     _lock_cache_file(dispatcher)
+
+
+_HELPERS_STAMP = None  # (path, mtime, size) of every source file of the kernels
+
+
+def _helpers_stamp() -> tuple:
+    global _HELPERS_STAMP
+    if _HELPERS_STAMP is None:
+        root = os.path.dirname(os.path.abspath(__file__))
+        files = []
+        for folder, dirs, names in os.walk(root):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for name in sorted(names):
+                if name.endswith(".py"):
+                    path = os.path.join(folder, name)
+                    try:
+                        st = os.stat(path)
+                    except OSError:
+                        continue
+                    files.append((os.path.relpath(path, root), st.st_mtime, st.st_size))
+        _HELPERS_STAMP = tuple(files)
+    return _HELPERS_STAMP
+
+
+def _stamp_with_helpers(dispatcher) -> None:
+    """Make ``dispatcher``'s disk cache stale when any source file of the kernels
+    changes, not only its own. numba's index holds the stamp (modification time and
+    size) of the kernel's own file and a hash of its own bytecode; a kernel compiled
+    with a helper from another module (``_layout``, ``_mathfn``, ``_slerp``...) would
+    otherwise keep loading the machine code of the helper's old version after the
+    helper changed (an upgrade of quatkit, an edit in a checkout). The index is stamped
+    with every kernel source file's stamp as well: a change anywhere recompiles the
+    kernels once. Where numba's layout differs, its own behaviour is left."""
+    try:
+        cf = dispatcher._cache._cache_file
+        cf._source_stamp = (cf._source_stamp, _helpers_stamp())
+    except AttributeError:
+        return
 
 
 def _lock_cache_file(dispatcher) -> None:

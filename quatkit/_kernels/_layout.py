@@ -46,7 +46,8 @@ def put4(out, i, r):
 # would: from_rotvec's kernel compiled in 0.52 s with these against 0.86 s with such
 # overloads and 0.62 s with plain indexing, for the same machine code and bits; AMD
 # EPYC Zen 3). Rows are never negative here, so there is no wraparound of negative
-# indices (which also keeps loops vectorisable) and no bounds check; elements are read
+# indices (which also keeps loops vectorisable), and bounds are checked only when numba
+# is told to (``NUMBA_BOUNDSCHECK=1``); elements are read
 # in the array's precision (as ``float()`` of each would give them) and written in it.
 
 
@@ -71,7 +72,7 @@ def _item_pointer(context, builder, aty, ary, r, width, c):
         layout=aty.layout,
         inds=inds,
         wraparound=False,
-        boundscheck=False,
+        boundscheck=context.enable_boundscheck,  # (off unless NUMBA_BOUNDSCHECK=1)
     )
 
 
@@ -118,6 +119,11 @@ def _numbers(*vals) -> bool:
     return all(isinstance(v, (types.Float, types.Integer)) for v in vals)
 
 
+def _writable(a) -> bool:
+    """A batch the kernel may write (numba types a read-only view as not mutable)."""
+    return _batch_array(a) and a.mutable
+
+
 @intrinsic
 def quat_row(typingctx, q, r):
     """Row ``r`` of a flat or 2-D quaternion batch as four numbers of its dtype."""
@@ -133,7 +139,7 @@ def vec3_row(typingctx, v, r):
 @intrinsic
 def put_quat(typingctx, q, r, x, y, z, w):
     """``q[r] = (x, y, z, w)`` for a flat or 2-D quaternion batch."""
-    if not (_batch_array(q) and isinstance(r, types.Integer) and _numbers(x, y, z, w)):
+    if not (_writable(q) and isinstance(r, types.Integer) and _numbers(x, y, z, w)):
         return None
     return types.none(q, r, x, y, z, w), _row_writer(4)
 
@@ -141,7 +147,7 @@ def put_quat(typingctx, q, r, x, y, z, w):
 @intrinsic
 def put_vec3(typingctx, v, r, x, y, z):
     """``v[r] = (x, y, z)`` for a flat or 2-D batch of 3-vectors."""
-    if not (_batch_array(v) and isinstance(r, types.Integer) and _numbers(x, y, z)):
+    if not (_writable(v) and isinstance(r, types.Integer) and _numbers(x, y, z)):
         return None
     return types.none(v, r, x, y, z), _row_writer(3)
 
@@ -166,7 +172,7 @@ def batch_step(typingctx, q, a):
     """The row step of operand ``a`` of a kernel whose batch ``q`` is flat or 2-D: 1 for
     flat (only full batches come flat, and the constant lets the loops vectorise), else
     :func:`row_step` of ``a``."""
-    if not (_batch_array(q) and isinstance(a, types.Array)):
+    if not (_batch_array(q) and isinstance(a, types.Array) and a.ndim >= 1):
         return None
 
     def codegen(context, builder, sig, args):

@@ -273,3 +273,37 @@ def test_warmup_verbose_lists_compile_times_slowest_first():
     totals = [float(line.split()[2]) for line in table[1:]]
     assert totals == sorted(totals, reverse=True) and all(t > 0 for t in totals)
     assert _CompileTimes().table() == ["nothing compiled: every kernel came from the cache"]
+
+
+_CACHE_PROBE = """
+import json, sys
+from quatkit._kernels import _jit
+if sys.argv[1] == "changed":  # as if a helper module of the kernels had changed
+    _jit._HELPERS_STAMP = (("_layout.py", 0.0, 0),)
+import numpy as np
+import quatkit as qk
+qk.conjugate(np.tile([0.0, 0.0, 0.0, 1.0], (100, 1)))
+print(json.dumps(_jit.cache_counts()))
+"""
+
+
+def test_a_change_in_any_kernel_source_file_makes_the_cache_stale(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+
+    def counts(mode):
+        r = subprocess.run([sys.executable, "-c", _CACHE_PROBE, mode], capture_output=True,
+                           text=True, timeout=600, env=env)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        return json.loads(r.stdout.splitlines()[-1])
+
+    assert counts("same")[0] >= 1  # compiled and saved
+    again = counts("same")
+    assert again[0] == 0 and again[1] >= 1  # loaded
+    assert counts("changed")[0] >= 1  # another stamp of the helpers: compiled again
+    from quatkit._kernels import _jit, algebra
+
+    stamp = _jit._helpers_stamp()
+    assert {"_layout.py", "_mathfn.py", os.path.join("interpolate", "_slerp.py")} <= {
+        f[0] for f in stamp
+    }
+    assert algebra.conjugate.serial._cache._cache_file._source_stamp[1] == stamp

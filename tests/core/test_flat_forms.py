@@ -346,3 +346,26 @@ def test_layout_helpers_read_and_write_rows_flat_and_2d(dtype):
         assert qo.dtype == vo.dtype == dtype
         np.testing.assert_array_equal(qo, q[:, ::-1])
         np.testing.assert_array_equal(vo, v[:, ::-1])
+
+
+def test_layout_helpers_refuse_to_write_a_read_only_batch():
+    import numba
+
+    from quatkit._kernels._layout import put_quat, put_vec3
+
+    @numba.njit
+    def write4(q):
+        put_quat(q, 0, 1.0, 2.0, 3.0, 4.0)
+
+    @numba.njit
+    def write3(v):
+        put_vec3(v, 0, 1.0, 2.0, 3.0)
+
+    q, v = np.zeros((2, 4)), np.zeros(6)
+    q.setflags(write=False)
+    v.setflags(write=False)
+    for fn, a in ((write4, q), (write3, v)):
+        with pytest.raises(numba.core.errors.TypingError):
+            fn(a)
+    assert not q.any() and not v.any()
+    write4(np.zeros((2, 4)))  # (a writable batch compiles)
