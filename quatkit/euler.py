@@ -107,16 +107,8 @@ def from_euler(seq: str, angles, degrees: bool = False) -> np.ndarray:
         return o
     scale = math.pi / 180.0 if degrees else 1.0
     rows = a.reshape(-1, k)
-    c3 = k == 3 and rows.flags.c_contiguous  # then the kernel takes the result flat
-    if run(
-        _k.from_euler_c3 if c3 else _k.from_euler,
-        n,
-        rows,
-        np.array(axes, np.int64),
-        intrinsic,
-        scale,
-        o.reshape(-1) if c3 else o.reshape(-1, 4),
-    ):
+    kernel, result = _k.from_euler_kernel(rows, o)
+    if run(kernel, n, rows, np.array(axes, np.int64), intrinsic, scale, result):
         raise_nonfinite(a, "angles")
     return o
 

@@ -420,3 +420,13 @@ def to_davenport(q, pre, extrinsic, scale, out):
 
 from_euler_c3 = batch(clone(from_euler, "c3", _C3=True))
 from_euler = batch(from_euler)
+
+
+def from_euler_kernel(rows, out):
+    """``(kernel, result)`` for angle rows ``(n, k)`` and a C-contiguous ``(..., 4)``
+    result: :data:`from_euler_c3` and the result's flat view for three C-contiguous angles
+    a row, else :data:`from_euler` and its ``(n, 4)`` view (both layers call this, so
+    one specialisation of each serves both)."""
+    if rows.shape[1] == 3 and rows.flags.c_contiguous:
+        return from_euler_c3, out.reshape(-1)
+    return from_euler, out.reshape(-1, 4)

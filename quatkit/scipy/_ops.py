@@ -193,12 +193,10 @@ def from_euler(angles: np.ndarray, axes: np.ndarray, intrinsic: bool, scale: flo
     n = out.size >> 2
     if n:
         a = angles.reshape(-1, k)
-        c3 = k == 3 and a.flags.c_contiguous  # then the kernel takes the result flat
-        kernel = _ke.from_euler_c3 if c3 else _ke.from_euler
-        # the axes and the result as quatkit.from_euler passes them (a writable int64
-        # array): one kernel specialisation serves both layers
-        o = out.reshape(-1) if c3 else _rows(out, 4)
-        run(kernel, n, a, np.array(axes, np.int64), intrinsic, scale, o)
+        kernel, result = _ke.from_euler_kernel(a, out)
+        # the axes as quatkit.from_euler passes them (a writable int64 array): one
+        # kernel specialisation serves both layers
+        run(kernel, n, a, np.array(axes, np.int64), intrinsic, scale, result)
     return out
 
 
