@@ -82,6 +82,39 @@ def test_the_sorted_walk_places_every_sample_in_its_segment(n_samples):
         np.testing.assert_array_equal(q[tr, ~inside], keys[tr, np.clip(k[~inside], 0, len(tt) - 1)])
 
 
+@pytest.mark.parametrize("keys_per_sample", [0.01, 0.3, 1.0, 3.0, 11.0, 40.0, 3000.0])
+@pytest.mark.parametrize("m", [1, 3, 4, 7, 2048])
+@pytest.mark.parametrize("nk", [1, 5, 6, 5000])
+def test_the_sorted_walk_places_each_sample_as_a_search_would(keys_per_sample, m, nk):
+    # the walk of sorted samples, called on its own on a track inside a packed array:
+    # runs before, across and after the keys (the track's last keys, which the walk's
+    # steps may not read past, are scanned), dense and sparse runs (sparse ones gallop),
+    # gaps of many keys between neighbouring samples (where a step passes all the keys
+    # it compares and walks on), repeats, and samples at key times
+    from quatkit._kernels.interpolate import tracks as K
+
+    rng = np.random.default_rng([int(100 * keys_per_sample), m, nk])
+    times = np.cumsum(rng.uniform(0.1, 1.0, nk))
+    full = np.concatenate((np.full(3, 1e9), times, np.full(4, -1e9)))  # other tracks
+    span = m * keys_per_sample * (times[-1] - times[0] + 1.0) / nk  # about m * kps keys
+    for trial in range(24):
+        lo = rng.uniform(times[0] - span, times[-1] + 1.0)
+        xs = np.sort(rng.uniform(lo, lo + span, m))
+        if trial % 4 == 1:  # gaps: a few samples far on among the others
+            xs[rng.integers(0, m, max(1, m // 8))] += rng.uniform(0, 40 * span / m)
+            xs.sort()
+        if trial % 4 == 2:  # at key times, repeated
+            s0 = rng.integers(0, nk)
+            xs = np.sort(rng.choice(times[s0 : s0 + max(1, int(m * keys_per_sample))], m))
+        if trial % 4 == 3:  # at key times, mostly 0 or 1 keys apart, a few 4 to 6
+            steps = rng.choice([0, 1, 4, 5, 6], m, p=[0.4, 0.45, 0.05, 0.05, 0.05])
+            idx = rng.integers(-2, nk) + np.cumsum(steps)
+            xs = np.where(idx < 0, times[0] - 1.0, times[np.clip(idx, 0, nk - 1)])
+        ks = np.full(m, -7, np.int64)
+        K._walk(full, 3, nk, xs, ks)
+        np.testing.assert_array_equal(ks, np.searchsorted(times, xs, side="right") - 1)
+
+
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("shared", [True, False])
 def test_many_short_tracks_in_one_call_equal_each_track_alone(dtype, shared):

@@ -500,58 +500,166 @@ def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
 # keys (:func:`_walk`).
 
 
-# _locate compiled once for the four searches of _walk (inlined, each copy is compile time
-# for code that runs four times a chunk)
+# _locate compiled once for the searches of _walk (inlined, each copy is compile time for
+# code that runs a few times a chunk)
 _locate_once = called(_locate, "_locate_once")
+
+# Sorted samples are placed by walking the key times (:func:`_walk`). A run of samples
+# spanning at most NEAR_KEYS keys a sample walks them in steps that compare a sample with
+# the next WALK_STEP key times at once; sparser runs gallop from each sample's key to the
+# next's. The walks alone, one thread, runs of 2048 samples on 10**6 keys, ns a sample
+# (AMD EPYC, Zen 3): the merge this walk replaced (one step per key passed or sample
+# placed) / this walk: 5.2 / 3.1 at 0.25 keys a sample, 5.5 / 4.6 at 1, 8.0 / 9.1 at 2,
+# 13.0 / 14.9 at 4, 21.8 / 21.2 at 8, 30.7 / 24.2 at 12; galloping from each sample (the
+# sparse runs) 17 at 2, 22 at 4, 28 at 8, 34 at 16, 63 at 64 and 180 at 1000 keys a
+# sample, where the merge took 39, 145 and 3500.
+NEAR_KEYS = 12
+WALK_STEP = 4  # key times a step of the walk compares with its sample
+
+
+@scalar
+def _passed(a, r, x):
+    """How many of ``a[r+1 : r+5]`` are ``≤ x``: the leading ones, ``a`` increasing
+    (``r ≥ -1``; unsigned indices, no wraparound of negative ones)."""
+    u = np.uint64(r)
+    return (
+        np.int64(a[u + np.uint64(1)] <= x)
+        + np.int64(a[u + np.uint64(2)] <= x)
+        + np.int64(a[u + np.uint64(3)] <= x)
+        + np.int64(a[u + np.uint64(4)] <= x)
+    )
+
+
+@scalar
+def _catch_up(a, r, x):
+    """``r`` moved on to the last index of ``a`` (increasing) with ``a[r] ≤ x``; some
+    later element must be ``> x``."""
+    while a[np.uint64(r + 1)] <= x:
+        r += 1
+    return r
+
+
+@scalar
+def _last_upto(a, lo, hi, x):
+    """The last index in ``lo-1 .. hi`` with ``a[i] ≤ x`` (``lo - 1``: none), for
+    ``a[lo : hi+1]`` increasing; reads only those."""
+    lo -= 1
+    while lo < hi:
+        mid = (lo + hi + 1) >> 1
+        if a[mid] <= x:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@scalar
+def _gallop(times, o, nk, x, k):
+    """Index of the last key time ``≤ x`` in ``times[o:o+nk]`` (-1 before the first),
+    known to be ``≥ k`` (``k ≥ -1``): steps of 1, 2, 4... from ``k``, then a binary
+    search of the last one, so O(log d) for an answer ``d`` keys on."""
+    s = 1
+    while k + s < nk and times[o + k + s] <= x:
+        k += s
+        s *= 2
+    return _last_upto(times, o + k + 1, o + min(k + s, nk) - 1, x) - o
+
+
+@scalar
+def _walk_chains(a, xs, ks, r0, r1, r2, r3, shift):
+    """``ks[j] = r - shift`` with ``r`` the last index of ``a`` (increasing) with
+    ``a[r] ≤ xs[j]``, for sorted ``xs`` cut into four runs that start at ``r0 .. r3``
+    (each ``≤`` its run's first answer). Each step compares its sample with the next
+    :data:`WALK_STEP` elements of ``a`` and moves on by the count of those passed, and
+    walks on one by one only when it passed them all; a later element of ``a`` must be
+    greater than every sample. Each step waits for the one before it (its loads depend
+    on it): the four runs make four independent chains, interleaved in one loop (10**6
+    samples on 10**6 keys, one thread, runs of 2048: 11.6 -> 4.5 ms on the Intel Xeon
+    for the merge this walk replaced)."""
+    m = xs.shape[0]
+    q = m // 4
+    j1, j2, j3 = q, 2 * q, 3 * q
+    for j in range(q):
+        x0, x1, x2, x3 = xs[j], xs[j1 + j], xs[j2 + j], xs[j3 + j]
+        c0 = _passed(a, r0, x0)
+        c1 = _passed(a, r1, x1)
+        c2 = _passed(a, r2, x2)
+        c3 = _passed(a, r3, x3)
+        r0 += c0
+        r1 += c1
+        r2 += c2
+        r3 += c3
+        if (c0 == WALK_STEP) | (c1 == WALK_STEP) | (c2 == WALK_STEP) | (c3 == WALK_STEP):
+            r0 = _catch_up(a, r0, x0)
+            r1 = _catch_up(a, r1, x1)
+            r2 = _catch_up(a, r2, x2)
+            r3 = _catch_up(a, r3, x3)
+        ks[j] = r0 - shift
+        ks[j1 + j] = r1 - shift
+        ks[j2 + j] = r2 - shift
+        ks[j3 + j] = r3 - shift
+    for j in range(j3 + q, m):  # the rest of the last run
+        r3 = _catch_up(a, r3, xs[j])
+        ks[j] = r3 - shift
 
 
 @scalar
 def _walk(times, o, nk, xs, ks):
     """``ks[j]`` = index of the last key time ``≤ xs[j]`` in ``times[o:o+nk]`` (-1
-    before the first) for sorted ``xs``: a merge of the samples with the key times (each
-    step passes a key or places a sample), so a sample costs O(1) steps whatever the key
-    spacing, never a search. Each step waits for the one before it (the next key to
-    compare depends on it), so the samples are cut into four runs, each found by one
-    search and then merged on its own, interleaved in one loop: four independent chains
-    where one kept the core waiting (10**6 samples on 10**6 keys, one thread, runs of
-    2048: 11.6 -> 4.5 ms on the Intel Xeon; six chains 4.6, eight 6.3)."""
+    before the first) for sorted ``xs``, never a search per sample. The samples before
+    the track's last :data:`WALK_STEP` keys walk the key times in place
+    (:func:`_walk_chains`: what a step reads is within the track, and no key it can pass
+    is after them); runs sparser than :data:`NEAR_KEYS` keys a sample gallop instead;
+    the samples from there on scan the last keys."""
     m = xs.shape[0]
-    last = nk - 1
-    j0, e0 = 0, m // 4
-    j1, e1 = e0, m // 2
-    j2, e2 = e1, 3 * m // 4
-    j3, e3 = e2, m
-    k0 = _locate_once(times, o, nk, xs[j0], -1) if j0 < e0 else 0
-    k1 = _locate_once(times, o, nk, xs[j1], -1) if j1 < e1 else 0
-    k2 = _locate_once(times, o, nk, xs[j2], -1) if j2 < e2 else 0
-    k3 = _locate_once(times, o, nk, xs[j3], -1) if j3 < e3 else 0
-    while (j0 < e0) | (j1 < e1) | (j2 < e2) | (j3 < e3):
-        if j0 < e0:
-            adv = (k0 < last) & (times[o + min(k0 + 1, last)] <= xs[j0])
-            ks[j0] = k0
-            k0 += 1 if adv else 0
-            j0 += 0 if adv else 1
-        if j1 < e1:
-            adv = (k1 < last) & (times[o + min(k1 + 1, last)] <= xs[j1])
-            ks[j1] = k1
-            k1 += 1 if adv else 0
-            j1 += 0 if adv else 1
-        if j2 < e2:
-            adv = (k2 < last) & (times[o + min(k2 + 1, last)] <= xs[j2])
-            ks[j2] = k2
-            k2 += 1 if adv else 0
-            j2 += 0 if adv else 1
-        if j3 < e3:
-            adv = (k3 < last) & (times[o + min(k3 + 1, last)] <= xs[j3])
-            ks[j3] = k3
-            k3 += 1 if adv else 0
-            j3 += 0 if adv else 1
+    if m == 0:
+        return
+    k0 = _locate_once(times, o, nk, xs[0], -1)
+    g = nk - 1 - WALK_STEP  # the last key a walking sample may end on
+    e = 0  # samples before the key after g: xs[:e]
+    if g >= 0:
+        lim = times[o + g + 1]
+        hi = m
+        while e < hi:
+            mid = (e + hi) >> 1
+            if xs[mid] < lim:
+                e = mid + 1
+            else:
+                hi = mid
+    k = k0
+    if e > 0:
+        kb = max(k0, 0)
+        ke = _gallop(times, o, nk, xs[e - 1], k0)
+        if ke - kb + 1 <= NEAR_KEYS * e:
+            q = e // 4
+            _walk_chains(
+                times,
+                xs[:e],
+                ks[:e],
+                o + k0,
+                _last_upto(times, o + kb, o + ke, xs[q]),
+                _last_upto(times, o + kb, o + ke, xs[2 * q]),
+                _last_upto(times, o + kb, o + ke, xs[3 * q]),
+                o,
+            )
+        else:
+            for j in range(e):
+                k = _gallop(times, o, nk, xs[j], k)
+                ks[j] = k
+        k = ks[e - 1]
+    for j in range(e, m):  # at or after the key after g: the last keys, scanned
+        x = xs[j]
+        while k + 1 < nk and times[o + k + 1] <= x:
+            k += 1
+        ks[j] = k
 
 
 @serial
 def _pair_rows(src, ks, o, lo, hi, af, bf):
     """Rows ``i`` and ``i + 1`` of ``src`` for each sample, flat into ``af`` and ``bf``,
-    with ``i = o + ks[j]`` clamped to ``[lo, hi]`` (held samples take the nearest pair).
+    with ``i = o + ks[j]`` clamped to ``[lo, hi]`` (held samples take the nearest pair):
+    the squad control points of the direct sampler (:func:`_direct_locate` copies the
+    keys as it locates).
     The row index is unsigned: numba then adds no wraparound of negative indices (a
     copy of this loop with the fractions: 9.3 against 11.1 ms for 10**6 samples on
     10**6 keys, one thread, AMD EPYC)."""
@@ -571,12 +679,13 @@ def _pair_rows(src, ks, o, lo, hi, af, bf):
 
 
 @serial
-def _direct_locate(keys, times, offsets, codes, at, tr, j0, j1, ki, hk, us):
+def _direct_locate(keys, times, offsets, codes, at, tr, j0, j1, ki, hk, us, af, bf):
     """Samples ``j0:j1`` of track ``tr``: each located (walking the keys when the times
     are sorted); ``ki`` the first key of its pair (held samples take the nearest pair
     of the track, and the fraction 0), ``us`` its fraction, ``hk`` the key it holds or
-    -1. Returns (non-finite sample times, samples outside the keys); with a non-finite
-    sample time nothing is located."""
+    -1, and the pair's rows copied flat into ``af`` and ``bf`` (not for step tracks and
+    one-key tracks, whose samples are all held). Returns (non-finite sample times,
+    samples outside the keys); with a non-finite sample time nothing is located."""
     o = offsets[tr]
     nk = offsets[tr + 1] - o
     row = 0 if at.shape[0] == 1 else tr
@@ -615,15 +724,31 @@ def _direct_locate(keys, times, offsets, codes, at, tr, j0, j1, ki, hk, us):
     hi_i = o + nk - 2  # the last pair of this track
     # without branches: a held sample takes the nearest pair of its track and the
     # fraction 0 (its row is written by the caller); the division of such a pair may be
-    # 0 / 0, and is not used (8.6 -> 7.4 ms a million, one thread, AMD EPYC)
+    # 0 / 0, and is not used (8.6 -> 7.4 ms a million, one thread, AMD EPYC). The pair's
+    # rows are copied in the same loop, by an unsigned row index (no wraparound of
+    # negative indices; the loop stays scalar, a gather); a loop of its own cost a
+    # second pass over the indices
     for j in range(m):
         k = hk[j]
         i = min(max(o + k, lo_i), hi_i)
         held = (k < 0) | (k == nk - 1)
-        u = (xs[j] - times[i]) / (times[i + 1] - times[i])
+        r = np.uint64(i)
+        n = r + np.uint64(1)
+        t0 = times[r]
+        u = (xs[j] - t0) / (times[n] - t0)
         us[j] = 0.0 if held else u
         ki[j] = i
         hk[j] = o + max(k, 0) if held else -1
+        a0, a1, a2, a3 = keys[r, 0], keys[r, 1], keys[r, 2], keys[r, 3]
+        b0, b1, b2, b3 = keys[n, 0], keys[n, 1], keys[n, 2], keys[n, 3]
+        af[4 * j] = a0
+        af[4 * j + 1] = a1
+        af[4 * j + 2] = a2
+        af[4 * j + 3] = a3
+        bf[4 * j] = b0
+        bf[4 * j + 1] = b1
+        bf[4 * j + 2] = b2
+        bf[4 * j + 3] = b3
     return bad, outside
 
 
@@ -641,17 +766,19 @@ _WITH_SQUAD = True
 def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
     """Samples ``s0:s1`` of the ``(T, S)`` grid, flat (one work item may hold the end of
     one track and the start of the next, or many short tracks): each track's part
-    located (:func:`_direct_locate`), then for each run of parts of one method its key
-    pairs (and for squad its control points) copied out and the element-wise kernel's
-    vectorised loop over all of them (a loop over gathered rows does not vectorise),
-    then the held samples written. Returns (non-finite sample times, samples outside
-    the keys, 1 if a vectorised loop left elements)."""
+    located and its key pairs copied out (:func:`_direct_locate`), then for each run of
+    parts of one method (for squad its control points copied out as well) the
+    element-wise kernel's vectorised loop over all of them (a loop over gathered rows
+    does not vectorise), then the held samples written. Returns (non-finite sample
+    times, samples outside the keys, 1 if a vectorised loop left elements)."""
     ns = at.shape[1]
     m = s1 - s0
     dt = keys.dtype
     ki = np.empty(m, np.int64)
     hk = np.empty(m, np.int64)
     us = np.empty(m, dt)
+    af = np.empty(4 * m, dt)
+    bf = np.empty(4 * m, dt)
     bad = 0
     outside = 0
     p = s0
@@ -662,16 +789,15 @@ def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
         a = p - s0
         b = e - s0
         bt, ot = _direct_locate(
-            keys, times, offsets, codes, at, tr, j0, j0 + (e - p), ki[a:b], hk[a:b], us[a:b]
-        )
+            keys, times, offsets, codes, at, tr, j0, j0 + (e - p), ki[a:b], hk[a:b], us[a:b],
+            af[4 * a : 4 * b], bf[4 * a : 4 * b],
+        )  # fmt: skip
         bad += bt
         outside += ot
         p = e
     if bad:
         return bad, outside, 0
     of = out.reshape(-1)[4 * s0 : 4 * s1]
-    af = np.empty(4 * m, dt)
-    bf = np.empty(4 * m, dt)
     sq = ctrl.shape[0] > 0
     cf = np.empty(4 * m if sq else 0, dt)
     df = np.empty(4 * m if sq else 0, dt)
@@ -699,7 +825,6 @@ def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
         if live:
             ra, rb, ro = af[4 * a : 4 * b], bf[4 * a : 4 * b], of[4 * a : 4 * b]
             ru, rf = us[a:b], fl[a:b]
-            _pair_rows(keys, ki[a:b], 0, 0, last, ra, rb)
             c = 0  # (each _WITH_ flag is False in the copies for calls without it)
             if code == SLERP:
                 if _WITH_SLERP:
