@@ -19,6 +19,7 @@ from ._dispatch import (
     stream,
 )
 from ._kernels import rotation as _k
+from ._kernels._jit import PARALLEL_THRESHOLD
 from ._pool import empty
 from ._validate import (
     F32,
@@ -107,6 +108,17 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
         if fp is not None:
             q2, v2, o, o2, n = fp
             if q2 is not q and n >= _ONE_MIN:  # one quaternion, many vectors
+                vf = v2.flags
+                small = n < PARALLEL_THRESHOLD and q.flags.c_contiguous
+                if small and vf.c_contiguous and vf.writeable:
+                    # matrix and rotation in one serial call (one specialisation:
+                    # contiguous writable inputs; the result is a new array)
+                    bad = _k.rotate_one_small(q, inverse, v2.reshape(-1), o2.reshape(-1))
+                    if bad < 0:
+                        raise_bad_quat(q, "q")
+                    if bad:
+                        raise_nonfinite(v, "v")
+                    return o
                 _rotate(q, v2, o2, n, True, inverse, q, v)  # q: its 4 values
             elif n and (
                 _rotate_small(q2, v2, o2, -1.0 if inverse else 1.0)

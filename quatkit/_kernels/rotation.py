@@ -317,6 +317,23 @@ def one_matrix(q, m):
     return bad
 
 
+@serial
+def rotate_one_small(q, inverse, vf, of):
+    """:func:`one_matrix` of ``q`` (transposed for ``inverse``) and one
+    :func:`rotate_one_flat` block of the flat ``vf`` into ``of``, in one call: the
+    common call of one quaternion and a batch too small for threads, whose two calls and
+    their Python cost more than the rotation (1000 vectors, AMD EPYC (Zen 3)). Returns
+    -1 when ``q`` is not a rotation, else the count of non-finite vectors."""
+    m = np.empty((3, 3), of.dtype)
+    if one_matrix(q, m):
+        return -1
+    if inverse:
+        m[0, 1], m[1, 0] = m[1, 0], m[0, 1]
+        m[0, 2], m[2, 0] = m[2, 0], m[0, 2]
+        m[1, 2], m[2, 1] = m[2, 1], m[1, 2]
+    return _rotate_one_block(m, NO_SHIFT, NO_SHIFT, False, vf, of, None)
+
+
 @scalar
 def _to_matrix_block(qf, of, stream):
     """One block of :func:`to_matrix_flat`, indexed from 0 (so that LLVM vectorises)."""

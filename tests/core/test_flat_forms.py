@@ -369,3 +369,45 @@ def test_layout_helpers_refuse_to_write_a_read_only_batch():
             fn(a)
     assert not q.any() and not v.any()
     write4(np.zeros((2, 4)))  # (a writable batch compiles)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("n", [15, 16, 17, 1000, 4095, 4096])
+@pytest.mark.parametrize("inverse", [False, True])
+def test_one_quaternion_small_batch_call_gives_the_bits_of_the_general_path(
+    n, dtype, inverse, monkeypatch
+):
+    # one quaternion and a batch below the threading threshold: matrix and rotation in
+    # one kernel call; read-only vectors take the general path (matrix, then the flat
+    # kernel): the same bits, for norms far from 1 as well, and the same errors
+    from scipy.spatial.transform import Rotation
+
+    from quatkit._kernels import rotation as R
+    from quatkit._kernels._jit import PARALLEL_THRESHOLD
+
+    calls = []
+    small = R.rotate_one_small
+    monkeypatch.setattr(R, "rotate_one_small", lambda *a: calls.append(1) or small(*a))
+    rng = np.random.default_rng(n)
+    v = rng.standard_normal((n, 3)).astype(dtype)
+    ro = v.copy()
+    ro.setflags(write=False)
+    scales = (1.0, 3.0, 1e-30, 1e30) if dtype == np.float32 else (1.0, 3.0, 1e-200, 1e200)
+    for s in scales:
+        q = (s * qk.random(rng=rng)).astype(dtype)
+        before = len(calls)
+        got = qk.rotate(q, v, inverse=inverse)
+        assert len(calls) - before == (1 if 16 <= n < PARALLEL_THRESHOLD else 0)
+        np.testing.assert_array_equal(got, qk.rotate(q, ro, inverse=inverse))
+        assert got.dtype == dtype
+        r = Rotation.from_quat(q.astype(np.float64) / s)
+        want = (r.inv() if inverse else r).apply(v.astype(np.float64))
+        tol = 1e-12 if dtype == np.float64 else 2e-5
+        np.testing.assert_allclose(got, want, rtol=0, atol=tol * (1 + np.abs(want).max()))
+    for bad in ([0.0, 0, 0, 0], [np.nan, 0, 0, 1], [0.0, np.inf, 0, 1]):
+        with pytest.raises(ValueError, match="`q`"):
+            qk.rotate(np.array(bad, dtype), v, inverse=inverse)
+    w = v.copy()
+    w[n // 2, 1] = np.inf
+    with pytest.raises(ValueError, match="`v`"):
+        qk.rotate(qk.random(rng=rng).astype(dtype), w, inverse=inverse)
