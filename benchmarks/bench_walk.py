@@ -28,6 +28,8 @@ DENSITIES = (0.25, 1, 2, 4, 8, 16, 64, 1000)  # keys a sample
 
 @numba.njit
 def _drive(walk_too, times, at, ks):
+    """The walk on each run, its answers in one run's row (``ks``), as the sampler
+    keeps them, or in a row for all the samples (``ks`` as long as ``at``)."""
     m = K.DIRECT_CHUNK
     s = 0.0
     for j0 in range(0, at.shape[0], m):
@@ -36,7 +38,8 @@ def _drive(walk_too, times, at, ks):
         for j in range(j1 - j0):  # (the sampler reads each run before the walk)
             s += xs[j]
         if walk_too:
-            K._walk(times, 0, times.shape[0], xs, ks[j0:j1])
+            out = ks[j0:j1] if ks.shape[0] == at.shape[0] else ks[: j1 - j0]
+            K._walk(times, 0, times.shape[0], xs, out)
     return s
 
 
@@ -49,10 +52,11 @@ def main(argv=None) -> int:
     print(f"sorted walk, {n} keys, runs of {K.DIRECT_CHUNK} samples, one thread (ns a sample)")
     for d in DENSITIES:
         at = np.sort(rng.uniform(-0.001, 1.001, max(1, int(n / d))))
-        ks = np.empty(at.shape[0], np.int64)
-        _drive(True, times, at, ks)
-        if not np.array_equal(ks, np.searchsorted(times, at, side="right") - 1):
+        every = np.empty(at.shape[0], np.int64)
+        _drive(True, times, at, every)
+        if not np.array_equal(every, np.searchsorted(times, at, side="right") - 1):
             raise SystemExit(f"the walk misplaced samples at {d} keys a sample")
+        ks = np.empty(K.DIRECT_CHUNK, np.int64)
         runs = {False: [], True: []}
         for _ in range(11):
             for walk_too in (False, True):

@@ -109,15 +109,17 @@ def rotate(q, v, out=None, inverse: bool = False) -> np.ndarray:
             q2, v2, o, o2, n = fp
             if q2 is not q and n >= _ONE_MIN:  # one quaternion, many vectors
                 vf = v2.flags
-                small = n < PARALLEL_THRESHOLD and q.flags.c_contiguous
+                qf = q.flags
+                small = n < PARALLEL_THRESHOLD and qf.c_contiguous and qf.writeable
                 if small and vf.c_contiguous and vf.writeable:
                     # matrix and rotation in one serial call (one specialisation:
                     # contiguous writable inputs; the result is a new array)
                     bad = _k.rotate_one_small(q, inverse, v2.reshape(-1), o2.reshape(-1))
-                    if bad < 0:
-                        raise_bad_quat(q, "q")
                     if bad:
+                        if bad < 0:
+                            raise_bad_quat(q, "q")
                         raise_nonfinite(v, "v")
+                        raise ValueError("`q` or `v` contains invalid values.")  # pragma: no cover
                     return o
                 _rotate(q, v2, o2, n, True, inverse, q, v)  # q: its 4 values
             elif n and (

@@ -84,7 +84,7 @@ def test_the_sorted_walk_places_every_sample_in_its_segment(n_samples):
 
 @pytest.mark.parametrize("keys_per_sample", [0.01, 0.3, 1.0, 3.0, 11.0, 40.0, 3000.0])
 @pytest.mark.parametrize("m", [1, 3, 4, 7, 2048])
-@pytest.mark.parametrize("nk", [1, 5, 6, 5000])
+@pytest.mark.parametrize("nk", [1, 3, 5, 6, 5000])
 def test_the_sorted_walk_places_each_sample_as_a_search_would(keys_per_sample, m, nk):
     # the walk of sorted samples, called on its own on a track inside a packed array:
     # runs before, across and after the keys (the track's last keys, which the walk's
@@ -95,7 +95,8 @@ def test_the_sorted_walk_places_each_sample_as_a_search_would(keys_per_sample, m
 
     rng = np.random.default_rng([int(100 * keys_per_sample), m, nk])
     times = np.cumsum(rng.uniform(0.1, 1.0, nk))
-    full = np.concatenate((np.full(3, 1e9), times, np.full(4, -1e9)))  # other tracks
+    o = 3 if m % 2 else 0  # the first track of the packed keys, or one after another
+    full = np.concatenate((np.full(o, 1e9), times, np.full(4, -1e9)))  # other tracks
     span = m * keys_per_sample * (times[-1] - times[0] + 1.0) / nk  # about m * kps keys
     for trial in range(24):
         lo = rng.uniform(times[0] - span, times[-1] + 1.0)
@@ -111,7 +112,7 @@ def test_the_sorted_walk_places_each_sample_as_a_search_would(keys_per_sample, m
             idx = rng.integers(-2, nk) + np.cumsum(steps)
             xs = np.where(idx < 0, times[0] - 1.0, times[np.clip(idx, 0, nk - 1)])
         ks = np.full(m, -7, np.int64)
-        K._walk(full, 3, nk, xs, ks)
+        K._walk(full, o, nk, xs, ks)
         np.testing.assert_array_equal(ks, np.searchsorted(times, xs, side="right") - 1)
 
 

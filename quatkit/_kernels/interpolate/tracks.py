@@ -44,9 +44,10 @@ STEP = 3
 
 KEY_CHUNK = 1024
 SAMPLE_CHUNK = 256
-# samples of one work item of sample_direct: its walk runs four chains of a quarter each,
-# and its scratch rows (2 x 64 KiB) stay in L2 (runs of 256: 6.8 ms for the walk of 10**6
-# samples, of 1024: 5.0, of 2048: 4.5, one thread, Intel Xeon)
+# samples of one work item of sample_direct: the walk of dense sorted runs runs four chains
+# of a quarter each, and its scratch rows (2 x 64 KiB) stay in L2 (runs of 256: 6.8 ms for
+# the merge walk of 10**6 samples then used, of 1024: 5.0, of 2048: 4.5, one thread, Intel
+# Xeon)
 DIRECT_CHUNK = 2048
 KEY_CHECK_CHUNK = KEY_CHUNK * 16  # keys of one work item of sample_direct's key check
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
@@ -500,19 +501,20 @@ def sample(kq, times, offsets, codes, ctrl, seg, at, out, vel, world):
 # keys (:func:`_walk`).
 
 
-# _locate compiled once for the searches of _walk (inlined, each copy is compile time for
-# code that runs a few times a chunk)
+# _locate compiled once for the searches of _direct_locate and _walk (inlined, each copy
+# is compile time for code that runs once or so a run of samples)
 _locate_once = called(_locate, "_locate_once")
 
 # Sorted samples are placed by walking the key times (:func:`_walk`). A run of samples
 # spanning at most NEAR_KEYS keys a sample walks them in steps that compare a sample with
 # the next WALK_STEP key times at once; sparser runs gallop from each sample's key to the
-# next's. The walks alone, one thread, runs of 2048 samples on 10**6 keys, ns a sample
-# (AMD EPYC, Zen 3): the merge this walk replaced (one step per key passed or sample
-# placed) / this walk: 5.2 / 3.1 at 0.25 keys a sample, 5.5 / 4.6 at 1, 8.0 / 9.1 at 2,
-# 13.0 / 14.9 at 4, 21.8 / 21.2 at 8, 30.7 / 24.2 at 12; galloping from each sample (the
-# sparse runs) 17 at 2, 22 at 4, 28 at 8, 34 at 16, 63 at 64 and 180 at 1000 keys a
-# sample, where the merge took 39, 145 and 3500.
+# next's. The walk alone, one thread, runs of 2048 samples on 10**6 keys, ns a sample,
+# two runs each of `python benchmarks/bench_walk.py` (AMD EPYC, Zen 3), the merge this walk
+# replaced (one step per key passed or sample placed) -> this walk: 3.4 -> 2.7-5.2 at 0.25
+# keys a sample, 5.6-5.7 -> 4.5-6.9 at 1, 8.0-8.1 -> 7.7-10.4 at 2, 12.2-12.9 -> 12.7-13.1
+# at 4, 22 -> 17-18 at 8, 41 -> 35-36 at 16 (galloping), 155 -> 62-85 at 64, 2360-2460 ->
+# 60-103 at 1000. (A walk that compared each sample with one key time, or with eight, was
+# slower at 1 and at 0.25 keys a sample respectively.)
 NEAR_KEYS = 12
 WALK_STEP = 4  # key times a step of the walk compares with its sample
 
@@ -606,11 +608,12 @@ def _walk_chains(a, xs, ks, r0, r1, r2, r3, shift):
 @scalar
 def _walk(times, o, nk, xs, ks):
     """``ks[j]`` = index of the last key time ``≤ xs[j]`` in ``times[o:o+nk]`` (-1
-    before the first) for sorted ``xs``, never a search per sample. The samples before
-    the track's last :data:`WALK_STEP` keys walk the key times in place
+    before the first) for sorted ``xs``: no search of all the keys per sample. The
+    samples before the track's last :data:`WALK_STEP` keys walk the key times in place
     (:func:`_walk_chains`: what a step reads is within the track, and no key it can pass
-    is after them); runs sparser than :data:`NEAR_KEYS` keys a sample gallop instead;
-    the samples from there on scan the last keys."""
+    is after them); runs sparser than :data:`NEAR_KEYS` keys a sample gallop from each
+    sample's key to the next's instead; the samples from there on scan the last
+    :data:`WALK_STEP` + 1 keys."""
     m = xs.shape[0]
     if m == 0:
         return
@@ -647,6 +650,8 @@ def _walk(times, o, nk, xs, ks):
                 k = _gallop(times, o, nk, xs[j], k)
                 ks[j] = k
         k = ks[e - 1]
+    if g >= 0:
+        k = max(k, g + 1)  # (the answers of xs[e:]: a scan of the last keys only)
     for j in range(e, m):  # at or after the key after g: the last keys, scanned
         x = xs[j]
         while k + 1 < nk and times[o + k + 1] <= x:
