@@ -612,8 +612,8 @@ def _walk(times, o, nk, xs, ks):
     samples before the track's last :data:`WALK_STEP` keys walk the key times in place
     (:func:`_walk_chains`: what a step reads is within the track, and no key it can pass
     is after them); runs sparser than :data:`NEAR_KEYS` keys a sample gallop from each
-    sample's key to the next's instead; the samples from there on scan the last
-    :data:`WALK_STEP` + 1 keys."""
+    sample's key to the next's instead; the samples from there on count the last
+    :data:`WALK_STEP` + 1 key times they have passed."""
     m = xs.shape[0]
     if m == 0:
         return
@@ -649,14 +649,16 @@ def _walk(times, o, nk, xs, ks):
             for j in range(e):
                 k = _gallop(times, o, nk, xs[j], k)
                 ks[j] = k
-        k = ks[e - 1]
-    if g >= 0:
-        k = max(k, g + 1)  # (the answers of xs[e:]: a scan of the last keys only)
-    for j in range(e, m):  # at or after the key after g: the last keys, scanned
+    # at or after the key after g (or on a track of at most WALK_STEP keys): the answer
+    # is one of the last keys, counted without branches (a scan's exit, taken at a
+    # different key each sample, is mispredicted: short tracks have most samples here)
+    j0 = max(g + 1, 0)
+    for j in range(e, m):
         x = xs[j]
-        while k + 1 < nk and times[o + k + 1] <= x:
-            k += 1
-        ks[j] = k
+        c = j0 - 1
+        for i in range(j0, nk):  # (at most WALK_STEP + 1 keys)
+            c += np.int64(times[o + i] <= x)
+        ks[j] = c
 
 
 @serial
