@@ -612,8 +612,8 @@ def _walk(times, o, nk, xs, ks):
     samples before the track's last :data:`WALK_STEP` keys walk the key times in place
     (:func:`_walk_chains`: what a step reads is within the track, and no key it can pass
     is after them); runs sparser than :data:`NEAR_KEYS` keys a sample gallop from each
-    sample's key to the next's instead; the samples from there on count the last
-    :data:`WALK_STEP` + 1 key times they have passed."""
+    sample's key to the next's instead; the samples from there on count which of the last
+    :data:`WALK_STEP` key times they have passed."""
     m = xs.shape[0]
     if m == 0:
         return
@@ -656,7 +656,7 @@ def _walk(times, o, nk, xs, ks):
     for j in range(e, m):
         x = xs[j]
         c = j0 - 1
-        for i in range(j0, nk):  # (at most WALK_STEP + 1 keys)
+        for i in range(j0, nk):  # (at most WALK_STEP keys)
             c += np.int64(times[o + i] <= x)
         ks[j] = c
 
