@@ -513,8 +513,9 @@ _locate_once = called(_locate, "_locate_once")
 # replaced (one step per key passed or sample placed) -> this walk: 3.4 -> 2.7-5.2 at 0.25
 # keys a sample, 5.6-5.7 -> 4.5-6.9 at 1, 8.0-8.1 -> 7.7-10.4 at 2, 12.2-12.9 -> 12.7-13.1
 # at 4, 22 -> 17-18 at 8, 41 -> 35-36 at 16 (galloping), 155 -> 62-85 at 64, 2360-2460 ->
-# 60-103 at 1000. (A walk that compared each sample with one key time, or with eight, was
-# slower at 1 and at 0.25 keys a sample respectively.)
+# 60-103 at 1000. (Eight key times a step, measured in a first form of this walk: slower
+# than four at 0.25 and 1 keys a sample, 4.9 / 3.1 and 5.2 / 4.8 ns, faster from 2 on;
+# four favour the dense runs that sampling at a frame rate makes.)
 NEAR_KEYS = 12
 WALK_STEP = 4  # key times a step of the walk compares with its sample
 
