@@ -662,6 +662,23 @@ def _walk(times, o, nk, xs, ks):
         ks[j] = c
 
 
+@scalar
+def _put_pair(src, i, af, bf, j):
+    """Rows ``i`` and ``i + 1`` of ``src`` (``i`` unsigned: no wraparound of negative
+    indices) into row ``j`` of the flat ``af`` and ``bf``."""
+    n = i + np.uint64(1)
+    a0, a1, a2, a3 = src[i, 0], src[i, 1], src[i, 2], src[i, 3]
+    b0, b1, b2, b3 = src[n, 0], src[n, 1], src[n, 2], src[n, 3]
+    af[4 * j] = a0
+    af[4 * j + 1] = a1
+    af[4 * j + 2] = a2
+    af[4 * j + 3] = a3
+    bf[4 * j] = b0
+    bf[4 * j + 1] = b1
+    bf[4 * j + 2] = b2
+    bf[4 * j + 3] = b3
+
+
 @serial
 def _pair_rows(src, ks, o, lo, hi, af, bf):
     """Rows ``i`` and ``i + 1`` of ``src`` for each sample, flat into ``af`` and ``bf``,
@@ -672,18 +689,7 @@ def _pair_rows(src, ks, o, lo, hi, af, bf):
     copy of this loop with the fractions: 9.3 against 11.1 ms for 10**6 samples on
     10**6 keys, one thread, AMD EPYC)."""
     for j in range(ks.shape[0]):
-        i = np.uint64(min(max(o + ks[j], lo), hi))
-        n = i + np.uint64(1)
-        a0, a1, a2, a3 = src[i, 0], src[i, 1], src[i, 2], src[i, 3]
-        b0, b1, b2, b3 = src[n, 0], src[n, 1], src[n, 2], src[n, 3]
-        af[4 * j] = a0
-        af[4 * j + 1] = a1
-        af[4 * j + 2] = a2
-        af[4 * j + 3] = a3
-        bf[4 * j] = b0
-        bf[4 * j + 1] = b1
-        bf[4 * j + 2] = b2
-        bf[4 * j + 3] = b3
+        _put_pair(src, np.uint64(min(max(o + ks[j], lo), hi)), af, bf, j)
 
 
 @serial
@@ -747,16 +753,7 @@ def _direct_locate(keys, times, offsets, codes, at, tr, j0, j1, ki, hk, us, af, 
         us[j] = 0.0 if held else u
         ki[j] = i
         hk[j] = o + max(k, 0) if held else -1
-        a0, a1, a2, a3 = keys[r, 0], keys[r, 1], keys[r, 2], keys[r, 3]
-        b0, b1, b2, b3 = keys[n, 0], keys[n, 1], keys[n, 2], keys[n, 3]
-        af[4 * j] = a0
-        af[4 * j + 1] = a1
-        af[4 * j + 2] = a2
-        af[4 * j + 3] = a3
-        bf[4 * j] = b0
-        bf[4 * j + 1] = b1
-        bf[4 * j + 2] = b2
-        bf[4 * j + 3] = b3
+        _put_pair(keys, r, af, bf, j)
     return bad, outside
 
 
