@@ -680,16 +680,15 @@ def _put_pair(src, i, af, bf, j):
 
 
 @serial
-def _pair_rows(src, ks, o, lo, hi, af, bf):
-    """Rows ``i`` and ``i + 1`` of ``src`` for each sample, flat into ``af`` and ``bf``,
-    with ``i = o + ks[j]`` clamped to ``[lo, hi]`` (held samples take the nearest pair):
-    the squad control points of the direct sampler (:func:`_direct_locate` copies the
-    keys as it locates).
+def _pair_rows(src, ks, af, bf):
+    """Rows ``ks[j]`` and ``ks[j] + 1`` of ``src`` for each sample, flat into ``af`` and
+    ``bf``: the squad control points of the direct sampler, at the pairs
+    :func:`_direct_locate` chose (within each track; it copies the keys as it locates).
     The row index is unsigned: numba then adds no wraparound of negative indices (a
     copy of this loop with the fractions: 9.3 against 11.1 ms for 10**6 samples on
     10**6 keys, one thread, AMD EPYC)."""
     for j in range(ks.shape[0]):
-        _put_pair(src, np.uint64(min(max(o + ks[j], lo), hi)), af, bf, j)
+        _put_pair(src, np.uint64(ks[j]), af, bf, j)
 
 
 @serial
@@ -807,7 +806,6 @@ def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
     cf = np.empty(4 * m if sq else 0, dt)
     df = np.empty(4 * m if sq else 0, dt)
     fl = np.empty(m, np.int8)
-    last = keys.shape[0] - 2
     redo = 0
     held = 0
     p = s0
@@ -837,7 +835,7 @@ def _direct_item(keys, ctrl, times, offsets, codes, at, out, s0, s1):
             elif code == SQUAD:
                 if _WITH_SQUAD:
                     rc, rd = cf[4 * a : 4 * b], df[4 * a : 4 * b]
-                    _pair_rows(ctrl, ki[a:b], 0, 0, last, rc, rd)
+                    _pair_rows(ctrl, ki[a:b], rc, rd)
                     c = _squad_flat(ra, rb, rc, rd, ru, ro, rf)
             elif _WITH_NLERP:
                 c = _nlerp_flat(ra, rb, ru, ro, rf)
