@@ -8,6 +8,10 @@ instance numpy-quaternion's Euler angles are z-y-z only) are simply not listed.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
+
 import numpy as np
 
 from .spec import SEQ, Impl
@@ -75,8 +79,35 @@ def _nq() -> dict[str, Impl]:
 # ---------------------------------------------------------------- quaternionic
 
 
+@contextlib.contextmanager
+def _one_process_at_a_time(name: str):
+    """Hold an exclusive lock on a file named after ``name`` in the temporary folder
+    (where it cannot be taken, nothing is held)."""
+    try:
+        import fcntl
+
+        fd = os.open(os.path.join(tempfile.gettempdir(), f"quatkit-{name}.lock"),
+                     os.O_RDWR | os.O_CREAT, 0o666)  # fmt: skip
+    except (ImportError, OSError):
+        yield
+        return
+    try:
+        with contextlib.suppress(OSError):
+            fcntl.lockf(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
 def _qn() -> dict[str, Impl]:
-    import quaternionic as qn
+    # quaternionic compiles its kernels as it is imported, several specialisations of
+    # one function each, into numba's disk cache, whose saves are not safe between
+    # processes: two processes importing it on a cold cache at once (the workers of a
+    # test run) left an index naming the other specialisation's machine code, and every
+    # later import crashed in `np.log` of a quaternion array. One import at a time:
+    # the second one loads what the first saved.
+    with _one_process_at_a_time("import-quaternionic"):
+        import quaternionic as qn
 
     A = qn.array
 

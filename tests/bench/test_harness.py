@@ -276,3 +276,22 @@ def test_a_slow_call_is_timed_over_the_minimum_rounds(monkeypatch):
     rec = run_op(op, "quatkit", Impl(qk.multiply), op.make(4, np.float64), _reference(4), 4,
                  settings)
     assert rec["status"] == "ok" and rec["stats"]["rounds"] == harness.MIN_ROUNDS
+
+
+def test_peer_imports_take_turns_between_processes():
+    """The lock around quaternionic's import (it compiles into numba's disk cache, whose
+    saves are not safe between processes): a second process waits for the first."""
+    import subprocess
+    import time
+
+    from quatkit.bench.peers import _one_process_at_a_time
+
+    code = ("from quatkit.bench.peers import _one_process_at_a_time\n"
+            "with _one_process_at_a_time('test-turns'):\n    print('in')\n")  # fmt: skip
+    with _one_process_at_a_time("test-turns"):
+        child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                                 text=True)  # fmt: skip
+        time.sleep(1.5)  # (its start-up takes well under a second)
+        assert child.poll() is None  # still waiting for the lock
+    out, _ = child.communicate(timeout=60)
+    assert child.returncode == 0 and out == "in\n"
