@@ -3,6 +3,7 @@ loudly, and a warm cache that compiles nothing."""
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -192,12 +193,15 @@ print("RESULT " + json.dumps([compiled, loaded, seen]))
 """
 
 
-# one worker runs both warmup tests in turn: at once, both would compile everything
-@pytest.mark.xdist_group("warmup")
 def test_a_warm_process_compiles_nothing_after_warmup(tmp_path):
     first = subprocess.run([sys.executable, "-m", "quatkit", "warmup"], capture_output=True,
                            text=True, timeout=900)  # fmt: skip
     assert first.returncode == 0, first.stderr
+    m = re.match(r"compiled (\d+) kernel specialisations, loaded (\d+) from the cache",
+                 first.stdout)  # fmt: skip
+    assert m, first.stdout
+    # every core kernel, both dtypes, serial and threaded: compiled now or cached before
+    assert int(m.group(1)) + int(m.group(2)) >= 80
     r = subprocess.run([sys.executable, "-c", _COMPILES_AFTER_WARMUP, str(tmp_path)],
                        capture_output=True, text=True, timeout=900)  # fmt: skip
     assert r.returncode == 0, r.stdout + r.stderr

@@ -2,7 +2,6 @@
 
 import json
 import os
-import re
 import subprocess
 import sys
 
@@ -132,20 +131,12 @@ def test_interpolation_helpers_exported(name):
     np.testing.assert_allclose(half(a, b), qk.from_axis_angle([0, 0, 1], 0.5), atol=1e-15)
 
 
-# one worker runs both warmup tests in turn: at once, both would compile everything
-@pytest.mark.xdist_group("warmup")
-def test_cli_info_and_warmup():
-    exe = [sys.executable, "-m", "quatkit"]
-    r = subprocess.run(exe + ["info"], capture_output=True, text=True, timeout=300)
+def test_cli_info():
+    r = subprocess.run([sys.executable, "-m", "quatkit", "info"], capture_output=True,
+                       text=True, timeout=300)  # fmt: skip
     assert r.returncode == 0, r.stderr
     for key in ("numba", "threading layer", "threads", "cache", "SVML", "streaming stores"):
         assert key in r.stdout
-    r = subprocess.run(exe + ["warmup"], capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stderr
-    m = re.match(r"compiled (\d+) kernel specialisations, loaded (\d+) from the cache", r.stdout)
-    assert m, r.stdout
-    # every core kernel, both dtypes, serial and parallel: compiled now or cached before
-    assert int(m.group(1)) + int(m.group(2)) >= 80
 
 
 def test_cli_without_command_prints_help():
