@@ -141,23 +141,45 @@ def f32_table(res, n: int) -> None:
                   f"{res[(op, 'float64', n)][1] / res[(op, 'float32', n)][1]:.2f})")  # fmt: skip
 
 
+def settled(fns, args, rounds: int, calls: int = 5, pause: float = 0.3):
+    """Median per-call time of each of ``fns``, each timed apart from the others: before
+    each one's turn a pause (so that no thread another library left spinning, OpenBLAS's
+    after ``Rotation.apply``, still holds a core: that case is :func:`mixed_row`'s) and
+    one untimed call, then ``calls`` calls timed one by one."""
+    for f in fns:
+        f(*args)
+    times = [[] for _ in fns]
+    for r in range(rounds):
+        order = range(len(fns)) if r % 2 == 0 else reversed(range(len(fns)))
+        for k in order:
+            time.sleep(pause)
+            fns[k](*args)
+            for _ in range(calls):
+                t0 = time.perf_counter()
+                fns[k](*args)
+                times[k].append(time.perf_counter() - t0)
+    return [statistics.median(t) for t in times]
+
+
 def scipy_row(bw, rounds: int, n: int) -> None:
     from scipy.spatial.transform import Rotation
 
     q, v = _inputs("rotate_one", n, np.float64)
     r = Rotation.from_quat(q)
-    tq, ts, tl = alternate([qk.rotate, lambda q_, v_: r.apply(v_), pl.rotate_one], (q, v), rounds)
+    tq, ts, tl = settled([qk.rotate, lambda q_, v_: r.apply(v_), pl.rotate_one], (q, v), rounds)
     bound = n * 6 * 8 / bw.best
-    print(f"\nrotate, one quaternion, N={n} float64: quatkit {tq * 1e3:.3f} ms, "
-          f"scipy apply {ts * 1e3:.3f} ms, plain loop {tl * 1e3:.3f} ms, "
-          f"bound {bound * 1e3:.3f} ms")  # fmt: skip
+    print(f"\nrotate, one quaternion, N={n} float64, each library timed apart from the "
+          f"others: quatkit {tq * 1e3:.3f} ms, scipy apply {ts * 1e3:.3f} ms, plain loop "
+          f"{tl * 1e3:.3f} ms, bound {bound * 1e3:.3f} ms")  # fmt: skip
     print(f"  quatkit ÷ scipy {tq / ts:.2f} (target < 1), quatkit ÷ bound {tq / bound:.2f} "
           f"(target ≤ 1.3), scipy ÷ bound {ts / bound:.2f}")  # fmt: skip
 
 
 def mixed_row(rounds: int, n: int) -> None:
-    """``Rotation.apply`` then quatkit's ``rotate`` (one quaternion), in turn, against
-    ``rotate`` in turn with a pause (idle BLAS threads asleep)."""
+    """``Rotation.apply`` then quatkit's ``rotate`` (one quaternion), against ``rotate``
+    timed apart from ``apply``: after a pause of 0.3 s (OpenBLAS's threads spin for
+    about 0.1 s after a call, and a pause of 0.05 s still found them spinning) and one
+    untimed call."""
     from scipy.spatial.transform import Rotation
 
     q, v = _inputs("rotate_one", n, np.float64)
@@ -173,15 +195,16 @@ def mixed_row(rounds: int, n: int) -> None:
         t2 = time.perf_counter()
         blas.append(t1 - t0)
         after.append(t2 - t1)
-        time.sleep(0.05)  # OpenBLAS threads stop spinning and sleep
+        time.sleep(0.3)
+        qk.rotate(q, v)
         t0 = time.perf_counter()
         qk.rotate(q, v)
         alone.append(time.perf_counter() - t0)
     a, b, s = (statistics.median(x) for x in (after, alone, blas))
     env = os.environ.get("OPENBLAS_THREAD_TIMEOUT", "unset")
     print(f"\nmixed workload, N={n} float64 (OPENBLAS_THREAD_TIMEOUT {env}): scipy apply "
-          f"{s * 1e3:.3f} ms, then quatkit rotate {a * 1e3:.3f} ms; rotate after a pause "
-          f"{b * 1e3:.3f} ms; after ÷ alone {a / b:.2f} (target ≈ 1)")  # fmt: skip
+          f"{s * 1e3:.3f} ms, then quatkit rotate {a * 1e3:.3f} ms; rotate apart from "
+          f"apply {b * 1e3:.3f} ms; after ÷ apart {a / b:.2f}")  # fmt: skip
 
 
 def main(argv=None) -> int:
