@@ -9,6 +9,7 @@ instance numpy-quaternion's Euler angles are z-y-z only) are simply not listed.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import os
 import tempfile
 
@@ -79,35 +80,107 @@ def _nq() -> dict[str, Impl]:
 # ---------------------------------------------------------------- quaternionic
 
 
+def _lock_folders(package: str) -> list[str]:
+    """Where a lock for ``package``'s numba cache is looked for, first to last: numba's
+    cache folder when ``NUMBA_CACHE_DIR`` sets it, the package's own ``__pycache__``
+    (numba's default place for it), the temporary folder."""
+    folders = []
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR", "").strip()
+    if cache_dir:
+        folders.append(cache_dir)
+    spec = importlib.util.find_spec(package)
+    for loc in (spec.submodule_search_locations or []) if spec is not None else []:
+        folders.append(os.path.join(loc, "__pycache__"))
+    folders.append(tempfile.gettempdir())
+    return folders
+
+
 @contextlib.contextmanager
-def _one_process_at_a_time(name: str):
-    """Hold an exclusive lock on a file named after ``name`` in the temporary folder
-    (where it cannot be taken, nothing is held)."""
+def _one_process_at_a_time(name: str, folders=None):
+    """Hold an exclusive lock on ``quatkit-<name>.lock`` in the first of ``folders``
+    (default: the temporary folder) where that file can be opened; where none can, or
+    the file system has no locks, nothing is held."""
+    fd = None
     try:
         import fcntl
-
-        fd = os.open(os.path.join(tempfile.gettempdir(), f"quatkit-{name}.lock"),
-                     os.O_RDWR | os.O_CREAT, 0o666)  # fmt: skip
-    except (ImportError, OSError):
-        yield
-        return
+    except ImportError:  # Windows: no lock
+        fcntl = None
+    for folder in (folders or [tempfile.gettempdir()]) if fcntl is not None else []:
+        try:
+            fd = os.open(os.path.join(folder, f"quatkit-{name}.lock"),
+                         os.O_RDWR | os.O_CREAT, 0o666)  # fmt: skip
+            break
+        except OSError:
+            continue
     try:
-        with contextlib.suppress(OSError):
-            fcntl.lockf(fd, fcntl.LOCK_EX)
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                fcntl.lockf(fd, fcntl.LOCK_EX)
         yield
     finally:
-        os.close(fd)
+        if fd is not None:
+            os.close(fd)  # releases the lock
+
+
+def _lock_caches_of(package: str, roots=()) -> list:
+    """Make the disk-cache saves and loads of every numba function of ``package`` found
+    from its modules and from the classes ``roots`` (properties and wrappers followed)
+    hold quatkit's cache lock (:func:`quatkit._kernels._jit._lock_cache_file`): the ones
+    compiled on a first call, after the import. Returns the functions found."""
+    import sys
+
+    from numba.core.dispatcher import Dispatcher
+
+    from .._kernels._jit import _lock_cache_file
+
+    seen: dict[int, Dispatcher] = {}
+
+    def visit(obj, depth: int) -> None:
+        if isinstance(obj, Dispatcher):
+            if id(obj) not in seen:
+                seen[id(obj)] = obj
+                cf = getattr(getattr(obj, "_cache", None), "_cache_file", None)
+                if cf is not None and not getattr(cf, "_quatkit_locked", False):
+                    _lock_cache_file(obj)  # once: a second lock's release would end both
+                    cf._quatkit_locked = True
+            return
+        if depth > 4:
+            return
+        if isinstance(obj, (property, staticmethod, classmethod)):
+            obj = obj.fget if isinstance(obj, property) else obj.__func__
+        inner = getattr(obj, "__wrapped__", None)
+        if inner is not None:
+            visit(inner, depth + 1)
+        for cell in getattr(obj, "__closure__", None) or ():
+            try:
+                visit(cell.cell_contents, depth + 1)
+            except ValueError:  # an empty cell
+                pass
+
+    for modname, mod in list(sys.modules.items()):
+        if modname == package or modname.startswith(package + "."):
+            for value in list(vars(mod).values()):
+                visit(value, 0)
+    for root in roots:
+        for cls in root.__mro__:
+            for value in list(vars(cls).values()):
+                visit(value, 0)
+    return list(seen.values())
 
 
 def _qn() -> dict[str, Impl]:
-    # quaternionic compiles its kernels as it is imported, several specialisations of
-    # one function each, into numba's disk cache, whose saves are not safe between
-    # processes: two processes importing it on a cold cache at once (the workers of a
-    # test run) left an index naming the other specialisation's machine code, and every
-    # later import crashed in `np.log` of a quaternion array. One import at a time:
-    # the second one loads what the first saved.
-    with _one_process_at_a_time("import-quaternionic"):
+    # quaternionic compiles its kernels into numba's disk cache, several specialisations
+    # of one function each, whose saves are not safe between processes: two processes
+    # importing it on a cold cache at once (the workers of a test run) left an index
+    # naming the other specialisation's machine code, and every later import crashed in
+    # `np.log` of a quaternion array. Its import (which compiles most of them) holds a
+    # lock beside the cache, so the second process loads what the first saved; the
+    # functions it compiles on their first call save and load under quatkit's own
+    # cache lock.
+    with _one_process_at_a_time("import-quaternionic", _lock_folders("quaternionic")):
         import quaternionic as qn
+
+    _lock_caches_of("quaternionic", (qn.array,))
 
     A = qn.array
 

@@ -278,7 +278,7 @@ def test_a_slow_call_is_timed_over_the_minimum_rounds(monkeypatch):
     assert rec["status"] == "ok" and rec["stats"]["rounds"] == harness.MIN_ROUNDS
 
 
-def test_peer_imports_take_turns_between_processes():
+def test_peer_imports_take_turns_between_processes(tmp_path):
     """The lock around quaternionic's import (it compiles into numba's disk cache, whose
     saves are not safe between processes): a second process waits for the first."""
     import subprocess
@@ -286,12 +286,31 @@ def test_peer_imports_take_turns_between_processes():
 
     from quatkit.bench.peers import _one_process_at_a_time
 
-    code = ("from quatkit.bench.peers import _one_process_at_a_time\n"
-            "with _one_process_at_a_time('test-turns'):\n    print('in')\n")  # fmt: skip
-    with _one_process_at_a_time("test-turns"):
-        child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                                 text=True)  # fmt: skip
-        time.sleep(1.5)  # (its start-up takes well under a second)
+    code = ("import sys\nfrom quatkit.bench.peers import _one_process_at_a_time\n"
+            "print('ready', flush=True)\n"
+            "with _one_process_at_a_time('test-turns', [sys.argv[1]]):\n"
+            "    print('in')\n")  # fmt: skip
+    with _one_process_at_a_time("test-turns", [str(tmp_path)]):
+        child = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)],
+                                 stdout=subprocess.PIPE, text=True)  # fmt: skip
+        assert child.stdout.readline() == "ready\n"
+        time.sleep(0.5)
         assert child.poll() is None  # still waiting for the lock
     out, _ = child.communicate(timeout=60)
     assert child.returncode == 0 and out == "in\n"
+    assert (tmp_path / "quatkit-test-turns.lock").exists()
+
+
+def test_quaternionics_kernels_compiled_on_first_call_save_under_the_cache_lock():
+    qn = pytest.importorskip("quaternionic")
+    from quatkit.bench import peers
+
+    peers._qn()
+    found = peers._lock_caches_of("quaternionic", (qn.array,))
+    cached = [d for d in found if getattr(getattr(d, "_cache", None), "_cache_file", None)]
+    assert cached  # e.g. the matrix of a quaternion array, compiled on its first use
+    assert all(d._cache._cache_file._quatkit_locked for d in cached)
+    # the lock wraps each cache file once (a second lock's release would end the first)
+    save = cached[0]._cache._cache_file.save
+    peers._lock_caches_of("quaternionic", (qn.array,))
+    assert cached[0]._cache._cache_file.save is save
