@@ -144,8 +144,8 @@ def f32_table(res, n: int) -> None:
 def settled(fns, args, rounds: int, calls: int = 5, pause: float = 0.3):
     """Median per-call time of each of ``fns``, each timed apart from the others: before
     each one's turn a pause (so that no thread another library left spinning, OpenBLAS's
-    after ``Rotation.apply``, still holds a core: that case is :func:`mixed_row`'s) and
-    one untimed call, then ``calls`` calls timed one by one."""
+    after ``Rotation.apply``, still holds a core: that case is :func:`mixed_row`'s; see
+    there for the pause) and one untimed call, then ``calls`` calls timed one by one."""
     for f in fns:
         f(*args)
     times = [[] for _ in fns]
@@ -161,16 +161,20 @@ def settled(fns, args, rounds: int, calls: int = 5, pause: float = 0.3):
     return [statistics.median(t) for t in times]
 
 
-def scipy_row(bw, rounds: int, n: int) -> None:
+def scipy_row(rounds: int, n: int) -> None:
+    """With its own bound: the bandwidth measured right before it (it runs last, and the
+    bandwidth of a shared machine drifts during a run)."""
     from scipy.spatial.transform import Rotation
 
     q, v = _inputs("rotate_one", n, np.float64)
     r = Rotation.from_quat(q)
+    bw = measure_bandwidth(mib=128, repeat=3)
     tq, ts, tl = settled([qk.rotate, lambda q_, v_: r.apply(v_), pl.rotate_one], (q, v), rounds)
     bound = n * 6 * 8 / bw.best
     print(f"\nrotate, one quaternion, N={n} float64, each library timed apart from the "
           f"others: quatkit {tq * 1e3:.3f} ms, scipy apply {ts * 1e3:.3f} ms, plain loop "
-          f"{tl * 1e3:.3f} ms, bound {bound * 1e3:.3f} ms")  # fmt: skip
+          f"{tl * 1e3:.3f} ms, bound {bound * 1e3:.3f} ms ({bw.best / 1e9:.1f} GB/s "
+          f"measured right before)")  # fmt: skip
     print(f"  quatkit ÷ scipy {tq / ts:.2f} (target < 1), quatkit ÷ bound {tq / bound:.2f} "
           f"(target ≤ 1.3), scipy ÷ bound {ts / bound:.2f}")  # fmt: skip
 
@@ -178,8 +182,9 @@ def scipy_row(bw, rounds: int, n: int) -> None:
 def mixed_row(rounds: int, n: int) -> None:
     """``Rotation.apply`` then quatkit's ``rotate`` (one quaternion), against ``rotate``
     timed apart from ``apply``: after a pause of 0.3 s (OpenBLAS's threads spin for
-    about 0.1 s after a call, and a pause of 0.05 s still found them spinning) and one
-    untimed call."""
+    about 0.1 s after a call by default, and a pause of 0.05 s still found them
+    spinning; an ``OPENBLAS_THREAD_TIMEOUT`` above its default of 28 makes them spin
+    longer than the pause) and one untimed call."""
     from scipy.spatial.transform import Rotation
 
     q, v = _inputs("rotate_one", n, np.float64)
@@ -224,7 +229,7 @@ def main(argv=None) -> int:
     res = plain_table(bw, rounds, sizes, ops)
     if max(sizes) >= 10**6:
         f32_table(res, max(sizes))
-    scipy_row(bw, rounds * 2, 10**6)
+    scipy_row(rounds * 2, 10**6)
     bw2 = measure_bandwidth(mib=128, repeat=3)
     print(f"\nbandwidth again at the end: {bw2.best / 1e9:.1f} GB/s")
     return 0
