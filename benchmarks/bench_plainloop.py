@@ -19,6 +19,7 @@ OPENBLAS_THREAD_TIMEOUT is left as the user has it: the mixed case is about the 
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import statistics
 import sys
@@ -131,14 +132,22 @@ def plain_table(bw, rounds: int, sizes, ops) -> dict:
     return res
 
 
-def f32_table(res, n: int) -> None:
-    print(f"\nfloat32 speed-up over float64 at N={n} (target ≥ 1.6; quatkit medians above)")
-    for op in OPS:
-        if (op, "float64", n) in res:
-            t64 = res[(op, "float64", n)][0]
-            t32 = res[(op, "float32", n)][0]
-            print(f"{op:<11}{t64 / t32:>6.2f}  (loop: "
-                  f"{res[(op, 'float64', n)][1] / res[(op, 'float32', n)][1]:.2f})")  # fmt: skip
+def f32_table(res, n: int, rounds: int, ops) -> None:
+    """float64 ÷ float32 time of quatkit at ``n``, from calls of the two alternating in
+    one loop (the bandwidth of a shared machine drifts between the table's float64 and
+    float32 rows); the plain loop's ratio from the table's medians."""
+    print(f"\nfloat32 speed-up over float64 at N={n} (target ≥ 1.6; quatkit: float64 and "
+          f"float32 calls alternating)")  # fmt: skip
+    for op in ops:
+        if (op, "float64", n) not in res:
+            continue
+        qkf = OPS[op][0]
+        a64, a32 = _inputs(op, n, np.float64), _inputs(op, n, np.float32)
+        t64, t32 = alternate([functools.partial(qkf, *a64), functools.partial(qkf, *a32)], (),
+                             rounds)  # fmt: skip
+        del a64, a32
+        print(f"{op:<11}{t64 / t32:>6.2f}  (loop, from the table: "
+              f"{res[(op, 'float64', n)][1] / res[(op, 'float32', n)][1]:.2f})")  # fmt: skip
 
 
 def settled(fns, args, rounds: int, calls: int = 5, pause: float = 0.3):
@@ -228,7 +237,7 @@ def main(argv=None) -> int:
     mixed_row(rounds * 2, 10**6)  # first: before the table leaves BLAS threads asleep
     res = plain_table(bw, rounds, sizes, ops)
     if max(sizes) >= 10**6:
-        f32_table(res, max(sizes))
+        f32_table(res, max(sizes), rounds, ops)
     scipy_row(rounds * 2, 10**6)
     bw2 = measure_bandwidth(mib=128, repeat=3)
     print(f"\nbandwidth again at the end: {bw2.best / 1e9:.1f} GB/s")
