@@ -98,15 +98,17 @@ def _lock_folders(package: str) -> list[str]:
 @contextlib.contextmanager
 def _one_process_at_a_time(name: str, folders=None):
     """Hold an exclusive lock on ``quatkit-<name>.lock`` in the first of ``folders``
-    (default: the temporary folder) where that file can be opened; where none can, or
-    the file system has no locks, nothing is held."""
+    (default: the temporary folder) where that file can be opened, the folder made if
+    it is missing (so that processes that start before and after another one made it
+    choose alike); where none can, or the file system has no locks, nothing is held."""
     fd = None
     try:
         import fcntl
     except ImportError:  # Windows: no lock
         fcntl = None
     for folder in (folders or [tempfile.gettempdir()]) if fcntl is not None else []:
-        try:
+        try:  # the folder made if missing: every process then picks the same one
+            os.makedirs(folder, exist_ok=True)
             fd = os.open(os.path.join(folder, f"quatkit-{name}.lock"),
                          os.O_RDWR | os.O_CREAT, 0o666)  # fmt: skip
             break

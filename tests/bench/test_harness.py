@@ -290,15 +290,16 @@ def test_peer_imports_take_turns_between_processes(tmp_path):
             "print('ready', flush=True)\n"
             "with _one_process_at_a_time('test-turns', [sys.argv[1]]):\n"
             "    print('in')\n")  # fmt: skip
-    with _one_process_at_a_time("test-turns", [str(tmp_path)]):
-        child = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)],
+    folder = tmp_path / "not yet made"
+    with _one_process_at_a_time("test-turns", [str(folder)]):
+        child = subprocess.Popen([sys.executable, "-c", code, str(folder)],
                                  stdout=subprocess.PIPE, text=True)  # fmt: skip
         assert child.stdout.readline() == "ready\n"
         time.sleep(0.5)
         assert child.poll() is None  # still waiting for the lock
     out, _ = child.communicate(timeout=60)
     assert child.returncode == 0 and out == "in\n"
-    assert (tmp_path / "quatkit-test-turns.lock").exists()
+    assert (folder / "quatkit-test-turns.lock").exists()
 
 
 def test_quaternionics_kernels_compiled_on_first_call_save_under_the_cache_lock():
