@@ -133,18 +133,22 @@ def plain_table(bw, rounds: int, sizes, ops) -> dict:
 
 
 def f32_table(res, n: int, rounds: int, ops) -> None:
-    """float64 ÷ float32 time of quatkit at ``n``, from calls of the two alternating in
-    one loop (the bandwidth of a shared machine drifts between the table's float64 and
-    float32 rows); the plain loop's ratio from the table's medians."""
+    """float64 ÷ float32 time of quatkit at ``n``, from turns of the two precisions
+    alternating in one loop (the bandwidth of a shared machine drifts between the
+    table's float64 and float32 rows), each turn one untimed call and five timed ones:
+    the untimed call takes the result buffer the other precision's turn left (a 10**7
+    float64 result and a float32 one together exceed the buffer pool's 256 MB, so the
+    first call of a turn writes fresh pages, as a single-precision workload never does);
+    the plain loop's ratio from the table's medians."""
     print(f"\nfloat32 speed-up over float64 at N={n} (target ≥ 1.6; quatkit: float64 and "
-          f"float32 calls alternating)")  # fmt: skip
+          f"float32 turns alternating)")  # fmt: skip
     for op in ops:
         if (op, "float64", n) not in res:
             continue
         qkf = OPS[op][0]
         a64, a32 = _inputs(op, n, np.float64), _inputs(op, n, np.float32)
-        t64, t32 = alternate([functools.partial(qkf, *a64), functools.partial(qkf, *a32)], (),
-                             rounds)  # fmt: skip
+        fns = [functools.partial(qkf, *a64), functools.partial(qkf, *a32)]
+        t64, t32 = settled(fns, (), rounds, calls=5, pause=0.0)
         del a64, a32
         print(f"{op:<11}{t64 / t32:>6.2f}  (loop, from the table: "
               f"{res[(op, 'float64', n)][1] / res[(op, 'float32', n)][1]:.2f})")  # fmt: skip
