@@ -4,6 +4,7 @@ and plotting, on synthetic inputs (nothing here times anything for real)."""
 import copy
 import itertools
 import json
+import os
 import sys
 
 import numpy as np
@@ -303,6 +304,8 @@ def test_peer_imports_take_turns_between_processes(tmp_path):
 
 
 def test_quaternionics_kernels_compiled_on_first_call_save_under_the_cache_lock():
+    if os.environ.get("QUATERNIONIC_DISABLE_CACHE") == "1":
+        pytest.skip("quaternionic's disk cache is off: nothing to lock")
     qn = pytest.importorskip("quaternionic")
     from quatkit.bench import peers
 
