@@ -10,7 +10,11 @@ workload (``Rotation.apply``, multi-threaded OpenBLAS, right before quatkit's th
 ``rotate``).
 
 Run: ``python benchmarks/bench_plainloop.py [--quick]`` (self-contained; ``--quick``
-takes fewer rounds). As pytest-benchmark cases:
+takes fewer rounds). ``--processes K`` measures the table's rows instead in K fresh
+processes, one after the other, and prints for each row the spread of quatkit's median
+between the processes (slowest ÷ fastest) beside the plain loop's, and the range of the
+ratio: a result that depends on where a process placed its arrays shows there and not
+in one process's medians. As pytest-benchmark cases:
 ``pytest benchmarks/bench_plainloop.py --benchmark-enable -p no:randomly``.
 
 OPENBLAS_THREAD_TIMEOUT is left as the user has it: the mixed case is about the default.
@@ -20,8 +24,10 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 
@@ -108,23 +114,28 @@ def header(bw) -> None:
           f"{bw.triad / 1e9:.1f} GB/s; bound = bytes / {bw.best / 1e9:.1f} GB/s")  # fmt: skip
 
 
+def rows(rounds: int, sizes, ops):
+    """``((op, dtype, N), (quatkit, loop))`` for every row of the table, in its order,
+    as each is measured (medians of alternating calls)."""
+    for op in ops:
+        qkf, plf, _ = OPS[op]
+        for dt in (np.float64, np.float32):
+            for n in sizes:
+                args = _inputs(op, n, dt)
+                yield (op, np.dtype(dt).name, n), tuple(alternate([qkf, plf], args, rounds))
+                del args
+
+
 def plain_table(bw, rounds: int, sizes, ops) -> dict:
     res = {}
     print("\nquatkit ÷ plain numba prange loop (median of alternating calls)")
     print(f"{'op':<11}{'dtype':<8}{'N':>9}{'quatkit':>11}{'loop':>11}{'ratio':>7}"
           f"{'bound':>10}{'x bound':>8}")  # fmt: skip
-    for op in ops:
-        qkf, plf, elems = OPS[op]
-        for dt in (np.float64, np.float32):
-            for n in sizes:
-                args = _inputs(op, n, dt)
-                tq, tl = alternate([qkf, plf], args, rounds)
-                bound = n * elems * np.dtype(dt).itemsize / bw.best
-                res[(op, np.dtype(dt).name, n)] = (tq, tl)
-                print(f"{op:<11}{np.dtype(dt).name:<8}{n:>9}{tq * 1e3:>9.3f}ms"
-                      f"{tl * 1e3:>9.3f}ms{tq / tl:>7.2f}{bound * 1e3:>8.3f}ms"
-                      f"{tq / bound:>8.2f}")  # fmt: skip
-                del args
+    for (op, dt, n), (tq, tl) in rows(rounds, sizes, ops):
+        bound = n * OPS[op][2] * np.dtype(dt).itemsize / bw.best
+        res[(op, dt, n)] = (tq, tl)
+        print(f"{op:<11}{dt:<8}{n:>9}{tq * 1e3:>9.3f}ms{tl * 1e3:>9.3f}ms{tq / tl:>7.2f}"
+              f"{bound * 1e3:>8.3f}ms{tq / bound:>8.2f}")  # fmt: skip
     worst = max(res.items(), key=lambda kv: kv[1][0] / kv[1][1])
     print(f"worst ratio: {worst[1][0] / worst[1][1]:.2f} ({worst[0][0]} {worst[0][1]} "
           f"N={worst[0][2]}); rows behind the loop (ratio > 1.00): "
@@ -225,19 +236,73 @@ def mixed_row(rounds: int, n: int) -> None:
           f"apply {b * 1e3:.3f} ms; after ÷ apart {a / b:.2f}")  # fmt: skip
 
 
+_MARK = "rows:"  # the line of a child process's measurements (--child)
+
+
+def spread_table(k: int, quick: bool, sizes, ops) -> None:
+    """The table's rows measured in ``k`` fresh processes, one after the other: for each
+    row the median over the processes of quatkit's time and of the loop's, each one's
+    spread (slowest process ÷ fastest), and the range of quatkit ÷ loop."""
+    cmd = [sys.executable, os.path.abspath(__file__), "--child", "--ops", ",".join(ops),
+           "--sizes", ",".join(str(n) for n in sizes)] + (["--quick"] if quick else [])  # fmt: skip
+    runs = []
+    for i in range(k):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        lines = [x for x in r.stdout.splitlines() if x.startswith(_MARK)]
+        if r.returncode != 0 or not lines:
+            raise RuntimeError(f"process {i + 1} of {k} failed:\n{r.stderr[-2000:]}")
+        runs.append({tuple(key): tuple(v) for key, v in json.loads(lines[-1][len(_MARK):])})
+        print(f"process {i + 1} of {k} done", flush=True)
+    print(f"\nbetween {k} processes (each: medians of alternating calls; spread = slowest "
+          f"process ÷ fastest)")  # fmt: skip
+    print(f"{'op':<11}{'dtype':<8}{'N':>9}{'quatkit':>11}{'spread':>8}{'loop':>11}{'spread':>8}"
+          f"{'ratio min-max':>15}  quatkit's spread")  # fmt: skip
+    wider = 0
+    behind = 0
+    for key in runs[0]:
+        tq = [run[key][0] for run in runs]
+        tl = [run[key][1] for run in runs]
+        sq, sl = max(tq) / min(tq), max(tl) / min(tl)
+        ratios = [a / b for a, b in zip(tq, tl, strict=True)]
+        wider += sq > sl
+        behind += statistics.median(tq) > statistics.median(tl)
+        op, dt, n = key
+        print(f"{op:<11}{dt:<8}{n:>9}{statistics.median(tq) * 1e3:>9.3f}ms{sq:>8.2f}"
+              f"{statistics.median(tl) * 1e3:>9.3f}ms{sl:>8.2f}"
+              f"{min(ratios):>8.2f}-{max(ratios):<6.2f}  "
+              f"{'wider' if sq > sl else 'no wider'}")  # fmt: skip
+    print(f"rows where quatkit's spread is wider than the loop's: {wider} of {len(runs[0])}; "
+          f"rows whose median over the processes is behind the loop: {behind}")  # fmt: skip
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer rounds (about 2 min)")
     ap.add_argument("--ops", default=",".join(OPS), help="comma-separated subset")
     ap.add_argument("--sizes", default=",".join(str(s) for s in SIZES))
+    ap.add_argument("--processes", type=int, default=0, metavar="K",
+                    help="the table's rows in K fresh processes: their spread")  # fmt: skip
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     rounds = 5 if args.quick else 15
     ops = [o for o in args.ops.split(",") if o]
+    unknown = [o for o in ops if o not in OPS]
+    if unknown:
+        ap.error(f"--ops: unknown op(s) {', '.join(unknown)}; choose from {', '.join(OPS)}")
     sizes = [int(float(s)) for s in args.sizes.split(",") if s]
+    if args.processes < 0:
+        ap.error(f"--processes must be 1 or more (0: one process), got {args.processes}")
+    if args.child:  # one process of --processes: the rows, as one line of JSON
+        got = [[list(key), list(v)] for key, v in rows(rounds, sizes, ops)]
+        print(_MARK + json.dumps(got))
+        return 0
     for op in ops:
         check(op)
     bw = measure_bandwidth(mib=256 if not args.quick else 128, repeat=5)
     header(bw)
+    if args.processes:
+        spread_table(args.processes, args.quick, sizes, ops)
+        return 0
     mixed_row(rounds * 2, 10**6)  # first: before the table leaves BLAS threads asleep
     res = plain_table(bw, rounds, sizes, ops)
     if max(sizes) >= 10**6:
