@@ -10,11 +10,12 @@ workload (``Rotation.apply``, multi-threaded OpenBLAS, right before quatkit's th
 ``rotate``).
 
 Run: ``python benchmarks/bench_plainloop.py [--quick]`` (self-contained; ``--quick``
-takes fewer rounds). ``--processes K`` measures the table's rows instead in K fresh
-processes, one after the other, and prints for each row the spread of quatkit's median
-between the processes (slowest ÷ fastest) beside the plain loop's, and the range of the
-ratio: a result that depends on where a process placed its arrays shows there and not
-in one process's medians. As pytest-benchmark cases:
+takes fewer rounds). ``--processes K`` (K ≥ 2) measures instead the table's rows, and
+no other section, in K fresh processes, one after the other (each checks the ops and
+measures the bandwidth first, as this run does), and prints for each row the spread of
+quatkit's median between the processes (slowest ÷ fastest) beside the plain loop's, and
+the median and range of the ratio: a result that depends on where a process placed its
+arrays shows there and not in one process's medians. As pytest-benchmark cases:
 ``pytest benchmarks/bench_plainloop.py --benchmark-enable -p no:randomly``.
 
 OPENBLAS_THREAD_TIMEOUT is left as the user has it: the mixed case is about the default.
@@ -240,39 +241,49 @@ _MARK = "rows:"  # the line of a child process's measurements (--child)
 
 
 def spread_table(k: int, quick: bool, sizes, ops) -> None:
-    """The table's rows measured in ``k`` fresh processes, one after the other: for each
-    row the median over the processes of quatkit's time and of the loop's, each one's
-    spread (slowest process ÷ fastest), and the range of quatkit ÷ loop."""
+    """The table's rows measured in ``k`` fresh processes, one after the other (each as
+    the one-process run does: the ops' checks and a bandwidth measurement first, then
+    the rows): for each row the median over the processes of quatkit's time and of the
+    loop's, each one's spread (slowest process ÷ fastest), and the median and range of
+    quatkit ÷ loop, each process's ratio from its own medians."""
     cmd = [sys.executable, os.path.abspath(__file__), "--child", "--ops", ",".join(ops),
            "--sizes", ",".join(str(n) for n in sizes)] + (["--quick"] if quick else [])  # fmt: skip
-    runs = []
+    runs, bws = [], []
     for i in range(k):
         r = subprocess.run(cmd, capture_output=True, text=True)
-        lines = [x for x in r.stdout.splitlines() if x.startswith(_MARK)]
+        lines = [x.split(_MARK, 1)[1] for x in r.stdout.splitlines() if _MARK in x]
         if r.returncode != 0 or not lines:
-            raise RuntimeError(f"process {i + 1} of {k} failed:\n{r.stderr[-2000:]}")
-        runs.append({tuple(key): tuple(v) for key, v in json.loads(lines[-1][len(_MARK):])})
-        print(f"process {i + 1} of {k} done", flush=True)
-    print(f"\nbetween {k} processes (each: medians of alternating calls; spread = slowest "
-          f"process ÷ fastest)")  # fmt: skip
+            raise RuntimeError(
+                f"process {i + 1} of {k} failed (exit status {r.returncode}):\n"
+                f"{r.stdout[-1000:]}{r.stderr[-2000:]}"
+            )
+        got = json.loads(lines[-1])
+        bws.append(got["bandwidth"])
+        runs.append({tuple(key): tuple(v) for key, v in got["rows"]})
+        print(f"process {i + 1} of {k} done ({got['bandwidth'] / 1e9:.1f} GB/s)", flush=True)
+    print(f"\nbetween {k} processes (bandwidth {min(bws) / 1e9:.1f}-{max(bws) / 1e9:.1f} GB/s; "
+          f"times: the median over the processes of each one's median of alternating calls; "
+          f"spread: slowest process ÷ fastest)")  # fmt: skip
     print(f"{'op':<11}{'dtype':<8}{'N':>9}{'quatkit':>11}{'spread':>8}{'loop':>11}{'spread':>8}"
-          f"{'ratio min-max':>15}  quatkit's spread")  # fmt: skip
+          f"{'ratio':>7}{'min-max':>11}  quatkit's spread")  # fmt: skip
     wider = 0
     behind = 0
     for key in runs[0]:
         tq = [run[key][0] for run in runs]
         tl = [run[key][1] for run in runs]
-        sq, sl = max(tq) / min(tq), max(tl) / min(tl)
+        # compared as printed: two spreads that print alike are alike
+        sq, sl = round(max(tq) / min(tq), 2), round(max(tl) / min(tl), 2)
         ratios = [a / b for a, b in zip(tq, tl, strict=True)]
+        ratio = statistics.median(ratios)
         wider += sq > sl
-        behind += statistics.median(tq) > statistics.median(tl)
+        behind += ratio > 1.0
         op, dt, n = key
         print(f"{op:<11}{dt:<8}{n:>9}{statistics.median(tq) * 1e3:>9.3f}ms{sq:>8.2f}"
-              f"{statistics.median(tl) * 1e3:>9.3f}ms{sl:>8.2f}"
-              f"{min(ratios):>8.2f}-{max(ratios):<6.2f}  "
+              f"{statistics.median(tl) * 1e3:>9.3f}ms{sl:>8.2f}{ratio:>7.2f}"
+              f"{min(ratios):>6.2f}-{max(ratios):<4.2f}  "
               f"{'wider' if sq > sl else 'no wider'}")  # fmt: skip
     print(f"rows where quatkit's spread is wider than the loop's: {wider} of {len(runs[0])}; "
-          f"rows whose median over the processes is behind the loop: {behind}")  # fmt: skip
+          f"rows whose median ratio is behind the loop (> 1.00): {behind}")  # fmt: skip
 
 
 def main(argv=None) -> int:
@@ -281,28 +292,30 @@ def main(argv=None) -> int:
     ap.add_argument("--ops", default=",".join(OPS), help="comma-separated subset")
     ap.add_argument("--sizes", default=",".join(str(s) for s in SIZES))
     ap.add_argument("--processes", type=int, default=0, metavar="K",
-                    help="the table's rows in K fresh processes: their spread")  # fmt: skip
+                    help="the table's rows (no other section) in K >= 2 fresh processes, "
+                    "one after the other, and their spread; 0: one process (default)")  # fmt: skip
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     rounds = 5 if args.quick else 15
-    ops = [o for o in args.ops.split(",") if o]
+    ops = list(dict.fromkeys(o for o in args.ops.split(",") if o))
     unknown = [o for o in ops if o not in OPS]
     if unknown:
         ap.error(f"--ops: unknown op(s) {', '.join(unknown)}; choose from {', '.join(OPS)}")
-    sizes = [int(float(s)) for s in args.sizes.split(",") if s]
-    if args.processes < 0:
-        ap.error(f"--processes must be 1 or more (0: one process), got {args.processes}")
-    if args.child:  # one process of --processes: the rows, as one line of JSON
-        got = [[list(key), list(v)] for key, v in rows(rounds, sizes, ops)]
-        print(_MARK + json.dumps(got))
-        return 0
+    sizes = list(dict.fromkeys(int(float(s)) for s in args.sizes.split(",") if s))
+    if args.processes < 0 or args.processes == 1:
+        ap.error(f"--processes must be 0 (one process) or 2 or more, got {args.processes}")
     for op in ops:
         check(op)
-    bw = measure_bandwidth(mib=256 if not args.quick else 128, repeat=5)
-    header(bw)
     if args.processes:
+        print(f"CPU: {cpu_name()}; {args.processes} processes, one after the other")
         spread_table(args.processes, args.quick, sizes, ops)
         return 0
+    bw = measure_bandwidth(mib=256 if not args.quick else 128, repeat=5)
+    if args.child:  # one process of --processes: its rows, as one line of JSON
+        got = [[list(key), list(v)] for key, v in rows(rounds, sizes, ops)]
+        print(_MARK + json.dumps({"bandwidth": bw.best, "rows": got}))
+        return 0
+    header(bw)
     mixed_row(rounds * 2, 10**6)  # first: before the table leaves BLAS threads asleep
     res = plain_table(bw, rounds, sizes, ops)
     if max(sizes) >= 10**6:
