@@ -392,3 +392,56 @@ def test_in_place_with_elements_on_the_exact_path(fn, n):
     b = q1.copy()
     fn(q0, b, t, out=b)
     np.testing.assert_array_equal(b, want)
+
+
+def _strided(a):
+    """``a`` as a view that is not contiguous: the general path (same values)."""
+    return np.stack([a, a], axis=-1)[..., 0]
+
+
+@pytest.mark.parametrize("fn", [qk.slerp, qk.nlerp])
+@pytest.mark.parametrize(
+    "t", [0.3, 0, 1, np.float64(0.7), np.float32(0.25), np.array(0.4), 1.5, -0.25]
+)
+@pytest.mark.parametrize("shape", [(), (1,), (5,), (PARALLEL_THRESHOLD + 3,)])
+def test_one_pair_or_one_number_t_gives_the_general_paths_bits(fn, t, shape, dtype):
+    # a single pair (4,) with one number t, and batches with one number t, take the
+    # cheap path; the same values through a strided view take the general one
+    n = int(np.prod(shape))
+    q0 = rand_quat(n, dtype, seed=11).reshape(shape + (4,))
+    q1 = rand_quat(n, dtype, seed=12).reshape(shape + (4,))
+    got = fn(q0, q1, t)
+    want = fn(_strided(q0), _strided(q1), t)
+    assert got.shape == shape + (4,) and got.dtype == dtype
+    np.testing.assert_array_equal(got, want)
+    if shape == ():
+        # and what a batch of one gives, with t as an array
+        np.testing.assert_array_equal(got, fn(q0[None], q1[None], np.full(1, t, dtype))[0])
+
+
+@pytest.mark.parametrize("fn", [qk.slerp, qk.nlerp])
+def test_one_pair_errors_are_the_general_paths(fn):
+    q = rand_quat(2)
+    cases = [
+        (q[0], q[1], np.nan),
+        (q[0], q[1], np.inf),
+        (np.zeros(4), q[1], 0.5),
+        (q[0], np.array([np.nan, 0, 0, 1.0]), 0.5),
+        (q, q[::-1].copy(), float("nan")),
+    ]
+    for a, b, t in cases:
+        with pytest.raises(ValueError) as fast:
+            fn(a, b, t)
+        with pytest.raises(ValueError) as general:
+            fn(_strided(a), _strided(b), t)
+        assert str(fast.value) == str(general.value)
+        assert "`" in str(fast.value)  # the message names the argument
+
+
+def test_one_number_t_of_other_kinds_goes_the_general_way():
+    q0, q1 = rand_quat(1, seed=1)[0], rand_quat(1, seed=2)[0]
+    # an int beyond float64's integers, a bool, a 1-element t (which broadcasts to (1,))
+    big = 2**60
+    np.testing.assert_array_equal(qk.slerp(q0, q1, big), qk.slerp(_strided(q0), q1, big))
+    np.testing.assert_array_equal(qk.nlerp(q0, q1, True), qk.nlerp(_strided(q0), q1, True))
+    assert qk.slerp(q0, q1, np.array([0.5])).shape == (1, 4)

@@ -268,3 +268,30 @@ def test_errors():
         r"values \(first at index 3\)\.",
     ):
         qk.unflip(bad)
+
+
+@pytest.mark.parametrize("t", [0.3, 0, 1, np.float32(0.6), np.array(0.2)])
+@pytest.mark.parametrize("shape", [(), (1,), (6,), (3000,)])
+def test_squad_of_one_shape_gives_the_general_paths_bits(t, shape, dtype):
+    # four inputs of one shape, (4,) or (n, 4), with t one number or an (n,) array, take
+    # the cheap path; the same values through strided views take the general one
+    n = int(np.prod(shape))
+    q = [rand_quat(n, dtype, seed=20 + s).reshape(shape + (4,)) for s in range(4)]
+    strided = [np.stack([x, x], axis=-1)[..., 0] for x in q]
+    got = qk.squad(*q, t)
+    assert got.shape == shape + (4,) and got.dtype == dtype
+    np.testing.assert_array_equal(got, qk.squad(*strided, t))
+    if shape:
+        ta = np.random.default_rng(1).uniform(0, 1, shape).astype(dtype)
+        np.testing.assert_array_equal(qk.squad(*q, ta), qk.squad(*strided, ta))
+
+
+def test_squad_of_one_quaternion_each_names_a_bad_one_as_the_general_path():
+    q = [rand_quat(1, seed=s)[0] for s in range(4)]
+    q[1] = np.zeros(4)
+    for args in ((*q, 0.5), (*[rand_quat(1, seed=s)[0] for s in range(4)], np.nan)):
+        with pytest.raises(ValueError) as fast:
+            qk.squad(*args)
+        with pytest.raises(ValueError) as general:
+            qk.squad(*(list(x) if isinstance(x, np.ndarray) else x for x in args))
+        assert str(fast.value) == str(general.value)
