@@ -276,3 +276,38 @@ def test_no_op_allocates_more_than_its_output(call, out_shape):
     tracemalloc.stop()
     # the output plus per-element flags of one byte at most
     assert peak <= out_bytes + 2 * n + 64 * 1024, (peak, out_bytes)
+
+
+# (function, its input: a quaternion or a rotation vector)
+ONE_ELEMENT = [(fn, "q") for fn in UNARY] + [
+    (qk.from_rotvec, "v"),
+    (lambda v: qk.from_rotvec(v, degrees=True), "v"),
+    (lambda q: qk.to_rotvec(q, degrees=True), "q"),
+]
+
+
+@pytest.mark.parametrize("fn, kind", ONE_ELEMENT, ids=lambda f: getattr(f, "__name__", str(f)))
+def test_one_element_takes_the_general_paths_bits_shape_and_type(fn, kind, dtype):
+    # a single (4,) or (3,) input takes a cheap path; a strided view of the same values
+    # takes the general one
+    x = (np.array([0.3, -1.2, 0.5]) if kind == "v" else qk.random((), rng=4) * 1.5).astype(dtype)
+    strided = np.stack([x, x], axis=-1)[:, 0]
+    got, want = fn(x), fn(strided)
+    assert type(got) is type(want) and np.shape(got) == np.shape(want)
+    assert np.asarray(got).dtype == np.asarray(want).dtype
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("fn", [qk.conjugate, qk.inverse, qk.normalize, qk.log, qk.to_rotvec])
+@pytest.mark.parametrize("bad", [[np.nan, 0, 0, 1], [0.0, 0, 0, 0], [np.inf, 1, 0, 0]])
+def test_one_bad_element_is_refused_as_on_the_general_path(fn, bad):
+    q = np.array(bad)
+    strided = np.stack([q, q], axis=-1)[:, 0]
+    try:
+        want = fn(strided)
+    except ValueError as e:
+        with pytest.raises(ValueError) as got:
+            fn(q)
+        assert str(got.value) == str(e) and "`q`" in str(e)
+    else:  # (conjugate of a zero quaternion is one)
+        np.testing.assert_array_equal(fn(q), want)
