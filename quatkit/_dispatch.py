@@ -226,11 +226,11 @@ def run_unary(
         if (dt is F64 or dt is F32) and len(sh) == 1 and sh[0] == cin:  # one element
             # (the general path's checks and shapes: conjugate of one quaternion 2.91 us
             # that way, 1.75 us here; AMD EPYC Zen 3)
-            o2 = np.empty((1,) + cout, dt)
-            if kernel.serial(q.reshape(1, cin), o2, *extra):
+            o = np.empty(cout, dt)
+            if kernel.serial(q.reshape(1, cin), o.reshape((1,) + cout), *extra):
                 _report(q, name, cin, need)
                 raise ValueError(f"`{name}` contains invalid values.")  # pragma: no cover
-            return o2.reshape(cout)
+            return o
     a = as_last(q, cin, name)
     bshape = a.shape[:-1]
     o, fo = prepare_out(out, bshape, cout, a.dtype, (a,))

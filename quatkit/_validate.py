@@ -36,6 +36,7 @@ __all__ = [
     "first_bad",
     "check_increasing",
     "raise_first_bad",
+    "raise_beyond",
 ]
 
 
@@ -278,6 +279,20 @@ def raise_nonfinite(a: np.ndarray, name: str, core: int = 1):
         f"`{name}` contains {count} element(s) with NaN or infinite values "
         f"(first at index {first})."
     )
+
+
+def raise_beyond(a, dt, name: str):
+    """Raise for the finite values of ``a`` that its cast to ``dt``, the precision the
+    other inputs set, makes infinite (a ``t`` of 1e300 with float32 quaternions)."""
+    a = np.asarray(a)
+    with np.errstate(over="ignore"):
+        bad = np.isfinite(a) & ~np.isfinite(a.astype(dt))
+    if bad.any():
+        count, first = first_bad(bad)
+        raise ValueError(
+            f"`{name}` contains {count} value(s) beyond the range of {np.dtype(dt).name}, "
+            f"the precision of the quaternions (first at index {first})."
+        )
 
 
 def raise_zero_length(a: np.ndarray, name: str, what: str, need: str):

@@ -21,6 +21,7 @@ from .._validate import (
     finish_out,
     prepare_out,
     raise_bad_quat,
+    raise_beyond,
     raise_first_bad,
     raise_nonfinite,
     shape_text,
@@ -78,6 +79,7 @@ def _lerp(kernel, q0, q1, t, out, need: str) -> np.ndarray:
     bad = _redo(kernel, code, a2, b2, t2, target, flags)
     if bad:
         raise_first_bad(((a, "q0", 4), (b, "q1", 4), (tt, "t", 0)), need)
+        raise_beyond(tt, dt, "t")
     if inplace:
         fo[...] = target
     return finish_out(o, fo, target)
@@ -99,6 +101,7 @@ def _redo(kernel, code: int, a, b, t, out, flags) -> int:
 # the parameters a cheap path takes as one number for the whole batch (bool is not one:
 # the general path decides about it)
 _SCALARS = (float, int, np.float64, np.float32)
+_F32_MAX = float(np.finfo(np.float32).max)
 
 
 def _batch_t(t, n: int, dt, batch: bool):
@@ -106,13 +109,16 @@ def _batch_t(t, n: int, dt, batch: bool):
     of ``n`` the array itself when it is one already, else one number (a Python or NumPy
     scalar, or a 0-d float array) repeated, in ``dt`` as the general path rounds it; None
     for anything else (an array ``t`` with one quaternion each broadcasts the result to
-    its shape: the general path's)."""
+    its shape: the general path's; a number beyond float32's range with float32
+    quaternions: the general path refuses it, warning once about the cast)."""
     if type(t) is np.ndarray:
         if batch and t.dtype is dt and t.shape == (n,) and t.flags.c_contiguous:
             return t
-        if t.ndim != 0 or t.dtype.kind != "f":
-            return None
+        if t.ndim != 0 or (t.dtype is not F64 and t.dtype is not F32):
+            return None  # (other precisions reach dt through float64 there)
     elif type(t) not in _SCALARS or (type(t) is int and not -(2**53) <= t <= 2**53):
+        return None
+    if dt is F32 and not abs(float(t)) <= _F32_MAX:
         return None
     return np.full(n, t, dt)
 
@@ -143,7 +149,7 @@ def _lerp_fast(kernel, q0, q1, t):
     if tt is None:
         return None
     small = n < _POOL_ROWS
-    o = (np.empty if small else empty)((n, 4), dt)
+    o = (np.empty if small else empty)(s, dt)
     if n == 0:
         return o
     flags = (np.empty if small else empty)((n,), np.int8)
@@ -152,7 +158,7 @@ def _lerp_fast(kernel, q0, q1, t):
     code = flat_rows(kernel.flat, n, COST_SLERP, (q0.ravel(), q1.ravel(), tt), o.ravel(), (flags,))
     if code and _redo(kernel, code, q0, q1, tt, o, flags):
         return None  # bad input: the general path names it
-    return o if len(s) == 2 else o[0]
+    return o
 
 
 def slerp(q0, q1, t, out: np.ndarray | None = None) -> np.ndarray:
@@ -268,6 +274,7 @@ def squad(q0, q1, s0, s1, t) -> np.ndarray:
         raise_first_bad(
             [(x, nm, 4) for x, nm in zip(qs, names, strict=True)] + [(tt, "t", 0)], "squad"
         )
+        raise_beyond(tt, dt, "t")
     return o
 
 
@@ -313,10 +320,10 @@ def _squad_fast(q0, q1, s0, s1, t):
     tt = _batch_t(t, n, dt, len(s) == 2)
     if tt is None:
         return None
-    o = empty((n, 4), dt)
-    if n and _squad_rows(n, q2, tt, o):
+    o = empty(s, dt)
+    if n and _squad_rows(n, q2, tt, o.reshape(n, 4)):
         return None
-    return o if len(s) == 2 else o[0]
+    return o
 
 
 def key_axis(a: np.ndarray, axis, name: str) -> int:

@@ -278,6 +278,11 @@ def test_no_op_allocates_more_than_its_output(call, out_shape):
     assert peak <= out_bytes + 2 * n + 64 * 1024, (peak, out_bytes)
 
 
+class _Other(np.ndarray):
+    """An ndarray subclass: the cheap paths take plain ndarrays only, so a view of this
+    type takes the general path with the same values."""
+
+
 # (function, its input: a quaternion or a rotation vector)
 ONE_ELEMENT = [(fn, "q") for fn in UNARY] + [
     (qk.from_rotvec, "v"),
@@ -288,13 +293,14 @@ ONE_ELEMENT = [(fn, "q") for fn in UNARY] + [
 
 @pytest.mark.parametrize("fn, kind", ONE_ELEMENT, ids=lambda f: getattr(f, "__name__", str(f)))
 def test_one_element_takes_the_general_paths_bits_shape_and_type(fn, kind, dtype):
-    # a single (4,) or (3,) input takes a cheap path; a strided view of the same values
-    # takes the general one
+    # a single (4,) or (3,) input takes a cheap path; the same values as another
+    # ndarray type take the general one
     x = (np.array([0.3, -1.2, 0.5]) if kind == "v" else qk.random((), rng=4) * 1.5).astype(dtype)
-    strided = np.stack([x, x], axis=-1)[:, 0]
-    got, want = fn(x), fn(strided)
+    got, want = fn(x), fn(x.view(_Other))
     assert type(got) is type(want) and np.shape(got) == np.shape(want)
     assert np.asarray(got).dtype == np.asarray(want).dtype
+    if isinstance(got, np.ndarray):
+        assert got.flags.owndata == want.flags.owndata and got.flags.writeable
     np.testing.assert_array_equal(got, want)
 
 
@@ -302,9 +308,8 @@ def test_one_element_takes_the_general_paths_bits_shape_and_type(fn, kind, dtype
 @pytest.mark.parametrize("bad", [[np.nan, 0, 0, 1], [0.0, 0, 0, 0], [np.inf, 1, 0, 0]])
 def test_one_bad_element_is_refused_as_on_the_general_path(fn, bad):
     q = np.array(bad)
-    strided = np.stack([q, q], axis=-1)[:, 0]
     try:
-        want = fn(strided)
+        want = fn(q.view(_Other))
     except ValueError as e:
         with pytest.raises(ValueError) as got:
             fn(q)

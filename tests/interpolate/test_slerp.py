@@ -401,7 +401,10 @@ def _strided(a):
 
 @pytest.mark.parametrize("fn", [qk.slerp, qk.nlerp])
 @pytest.mark.parametrize(
-    "t", [0.3, 0, 1, np.float64(0.7), np.float32(0.25), np.array(0.4), 1.5, -0.25]
+    "t",
+    [0.3, 0, 1, np.float64(0.7), np.float32(0.25), np.array(0.4), 1.5, -0.25,
+     np.array(0.4, np.float16), np.array(np.longdouble(0.5) + np.longdouble(2) ** -60)],
+    ids=repr,
 )
 @pytest.mark.parametrize("shape", [(), (1,), (5,), (PARALLEL_THRESHOLD + 3,)])
 def test_one_pair_or_one_number_t_gives_the_general_paths_bits(fn, t, shape, dtype):
@@ -413,6 +416,7 @@ def test_one_pair_or_one_number_t_gives_the_general_paths_bits(fn, t, shape, dty
     got = fn(q0, q1, t)
     want = fn(_strided(q0), _strided(q1), t)
     assert got.shape == shape + (4,) and got.dtype == dtype
+    assert got.flags.owndata == want.flags.owndata and got.flags.writeable
     np.testing.assert_array_equal(got, want)
     if shape == ():
         # and what a batch of one gives, with t as an array
@@ -445,3 +449,20 @@ def test_one_number_t_of_other_kinds_goes_the_general_way():
     np.testing.assert_array_equal(qk.slerp(q0, q1, big), qk.slerp(_strided(q0), q1, big))
     np.testing.assert_array_equal(qk.nlerp(q0, q1, True), qk.nlerp(_strided(q0), q1, True))
     assert qk.slerp(q0, q1, np.array([0.5])).shape == (1, 4)
+
+
+@pytest.mark.parametrize("fn", [qk.slerp, qk.nlerp, "squad"])
+@pytest.mark.parametrize("t", [1e300, np.float64(-1e300), np.array(1e300), "array"])
+def test_t_beyond_float32_with_float32_quaternions_is_refused(fn, t):
+    # a t finite in float64 but not in the quaternions' float32 was a silent NaN
+    q = rand_quat(3, np.float32, seed=5)
+    if isinstance(t, str):
+        t = np.array([0.5, 1e300, 0.2])
+        a, b = q, q[::-1].copy()
+    else:
+        a, b = q[0], q[1]
+    call = (lambda: qk.squad(a, b, a, b, t)) if fn == "squad" else (lambda: fn(a, b, t))
+    with pytest.warns(RuntimeWarning, match="overflow"):
+        with pytest.raises(ValueError, match=r"`t` contains 1 value\(s\) beyond the range "
+                           r"of float32, the precision of the quaternions"):
+            call()
