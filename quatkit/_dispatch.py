@@ -341,6 +341,10 @@ def run_binary(
                 if bad:
                     report_pair(a2, b2, names, cin, need, report)
             return o
+    if out is None and cin[0] and not cin[1] and type(a) is _ND:
+        o = _one_and_number(kernel, a, b, cin[0], cout, extra)
+        if o is not None:
+            return o
     x = as_last(a, cin[0], names[0]) if cin[0] else as_float(a, names[0])
     y = as_last(b, cin[1], names[1]) if cin[1] else as_float(b, names[1])
     ca, cb = (1 if cin[0] else 0), (1 if cin[1] else 0)
@@ -357,6 +361,40 @@ def run_binary(
     if bad:
         report_pair(x, y, names, cin, need, report)
     return finish_out(o, fo, target)
+
+
+def _one_and_number(kernel, a: np.ndarray, b, k: int, cout: tuple, extra: tuple):
+    """The cheap path of one element ``a`` ``(k,)`` with one number ``b`` (a Python or
+    NumPy float or int, or a 0-d float array): ``from_axis_angle(axis, angle)``,
+    ``power(q, t)``. The general path's kernel, arguments and result in its precision
+    (float64 when either is, as :func:`~quatkit._validate.common_dtype` decides, a
+    Python number counting as float64); None for anything else and for input the kernel
+    refuses (the general path then names it). The general path took 6.1 us of such a
+    ``from_axis_angle`` call (AMD EPYC Zen 3)."""
+    if a.shape != (k,):
+        return None
+    da = a.dtype
+    if da is not F64 and da is not F32:
+        return None
+    tb = type(b)
+    if tb is float or tb is np.float64:
+        db = F64
+    elif tb is np.float32:
+        db = F32
+    elif tb is int:
+        if not -(2**53) <= b <= 2**53:
+            return None
+        db = F64
+    elif tb is _ND and b.ndim == 0 and (b.dtype is F64 or b.dtype is F32):
+        db = b.dtype
+    else:
+        return None
+    dt = F64 if da is F64 or db is F64 else F32
+    x2 = (a if da is dt else a.astype(dt)).reshape(1, k)
+    o = np.empty(cout, dt)
+    if kernel.serial(x2, np.full(1, b, dt), o.reshape((1,) + cout), *extra):
+        return None
+    return o
 
 
 def report_pair(a, b, names, cin, need, report=None):

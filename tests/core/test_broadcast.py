@@ -316,3 +316,39 @@ def test_one_bad_element_is_refused_as_on_the_general_path(fn, bad):
         assert str(got.value) == str(e) and "`q`" in str(e)
     else:  # (conjugate of a zero quaternion is one)
         np.testing.assert_array_equal(fn(q), want)
+
+
+NUMBERS = [0.3, 2, -1, np.float64(0.7), np.float32(0.25), np.array(0.4),
+           np.array(0.4, np.float32), np.array(0.4, np.float16), True, 2**60]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "fn, kind",
+    [(qk.from_axis_angle, "v"), (lambda v, x: qk.from_axis_angle(v, x, degrees=True), "v"),
+     (qk.power, "q")],
+    ids=["from_axis_angle", "from_axis_angle_degrees", "power"],
+)  # fmt: skip
+@pytest.mark.parametrize("x", NUMBERS, ids=repr)
+def test_one_element_and_one_number_take_the_general_paths_bits_and_precision(fn, kind, x, dtype):
+    # one (3,) or (4,) element with one number takes a cheap path; the result's precision
+    # follows both (float64 when either is, a Python number counting as float64)
+    a = (np.array([0.3, -1.2, 0.5]) if kind == "v" else qk.random((), rng=4) * 1.5).astype(dtype)
+    got, want = fn(a, x), fn(a.view(_Other), x)
+    assert type(got) is type(want) and got.shape == want.shape and got.dtype == want.dtype
+    assert got.flags.owndata == want.flags.owndata and got.flags.writeable
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize(
+    "fn, a, x",
+    [(qk.from_axis_angle, [0.0, 0, 0], 0.5), (qk.from_axis_angle, [1.0, 0, 0], np.nan),
+     (qk.from_axis_angle, [np.inf, 0, 0], 0.5), (qk.power, [0.0, 0, 0, 0], 0.5),
+     (qk.power, [0.0, 0, 0, 1], np.inf), (qk.power, [np.nan, 0, 0, 1], 2)],
+)  # fmt: skip
+def test_one_element_and_one_number_refused_as_on_the_general_path(fn, a, x):
+    a = np.array(a)
+    with pytest.raises(ValueError) as general:
+        fn(a.view(_Other), x)
+    with pytest.raises(ValueError) as got:
+        fn(a, x)
+    assert str(got.value) == str(general.value) and "`" in str(got.value)
