@@ -391,8 +391,11 @@ def _one_and_number(kernel, a: np.ndarray, b, k: int, cout: tuple, extra: tuple)
         return None
     dt = F64 if da is F64 or db is F64 else F32
     x2 = (a if da is dt else a.astype(dt)).reshape(1, k)
+    # (a 0-d array of the precision as the general path's ``flat`` makes it: the same
+    # view, read-only when it is, so the same specialisation)
+    y2 = b.reshape(1) if tb is _ND and db is dt else np.full(1, b, dt)
     o = np.empty(cout, dt)
-    if kernel.serial(x2, np.full(1, b, dt), o.reshape((1,) + cout), *extra):
+    if kernel.serial(x2, y2, o.reshape((1,) + cout), *extra):
         return None
     return o
 

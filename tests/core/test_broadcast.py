@@ -318,8 +318,15 @@ def test_one_bad_element_is_refused_as_on_the_general_path(fn, bad):
         np.testing.assert_array_equal(fn(q), want)
 
 
+def _readonly(x):
+    x = np.array(x)
+    x.setflags(write=False)
+    return x
+
+
 NUMBERS = [0.3, 2, -1, np.float64(0.7), np.float32(0.25), np.array(0.4),
-           np.array(0.4, np.float32), np.array(0.4, np.float16), True, 2**60]  # fmt: skip
+           np.array(0.4, np.float32), np.array(0.4, np.float16), True, 2**60,
+           _readonly(0.4), _readonly(np.float32(0.4))]  # fmt: skip
 
 
 @pytest.mark.parametrize(
