@@ -123,6 +123,33 @@ def _batch_t(t, n: int, dt, batch: bool):
     return np.full(n, t, dt)
 
 
+def _quat_batch(qs: tuple, t):
+    """``(n, shape, dtype, t)`` for a cheap path's inputs: quaternion ndarrays ``qs`` of
+    one float dtype and one shape, ``(n, 4)`` or one quaternion ``(4,)`` (n = 1), all
+    C-contiguous, and ``t`` as :func:`_batch_t` takes it (as an ``(n,)`` array); None for
+    anything else."""
+    q = qs[0]
+    if type(q) is not np.ndarray:
+        return None
+    dt = q.dtype
+    if dt is not F64 and dt is not F32:
+        return None
+    s = q.shape
+    for x in qs:
+        if type(x) is not np.ndarray or x.dtype is not dt or x.shape != s:
+            return None
+        if not x.flags.c_contiguous:
+            return None
+    if len(s) == 2 and s[1] == 4:
+        n = s[0]
+    elif s == (4,):  # one quaternion each: the result (4,)
+        n = 1
+    else:
+        return None
+    tt = _batch_t(t, n, dt, len(s) == 2)
+    return None if tt is None else (n, s, dt, tt)
+
+
 def _lerp_fast(kernel, q0, q1, t):
     """The common calls without broadcasting: two C-contiguous ``(n, 4)`` ndarrays of one
     float dtype, or two single quaternions ``(4,)``, with ``t`` an ``(n,)`` array of that
@@ -131,23 +158,10 @@ def _lerp_fast(kernel, q0, q1, t):
     small call in NumPy's broadcasting helpers (three ``broadcast_to``): a frame loop's
     ``slerp(a, b, 0.3)`` of two quaternions took 12.7 us that way and takes 4.2 us here,
     10**3 pairs at one ``t`` 32.5 against 17.5 us (AMD EPYC Zen 3, float64)."""
-    if type(q0) is not np.ndarray or type(q1) is not np.ndarray:
+    b = _quat_batch((q0, q1), t)
+    if b is None:
         return None
-    dt = q0.dtype
-    if (dt is not F64 and dt is not F32) or q1.dtype is not dt:
-        return None
-    s = q0.shape
-    if q1.shape != s or not (q0.flags.c_contiguous and q1.flags.c_contiguous):
-        return None
-    if len(s) == 2 and s[1] == 4:
-        n = s[0]
-    elif s == (4,):  # one pair: the result (4,)
-        n = 1
-    else:
-        return None
-    tt = _batch_t(t, n, dt, len(s) == 2)
-    if tt is None:
-        return None
+    n, s, dt, tt = b
     small = n < _POOL_ROWS
     o = (np.empty if small else empty)(s, dt)
     if n == 0:
@@ -298,28 +312,11 @@ def _squad_fast(q0, q1, s0, s1, t):
     of single quaternions took 20.0 us through the general path and takes 9.0 us here,
     10**3 of them 59.8 against 46.2 us (AMD EPYC Zen 3, float64)."""
     qs = (q0, q1, s0, s1)
-    if type(q0) is not np.ndarray:
+    b = _quat_batch(qs, t)
+    if b is None:
         return None
-    dt = q0.dtype
-    s = q0.shape
-    if dt is not F64 and dt is not F32:
-        return None
-    for x in qs:
-        if type(x) is not np.ndarray or x.dtype is not dt or x.shape != s:
-            return None
-        if not x.flags.c_contiguous:
-            return None
-    if len(s) == 2 and s[1] == 4:
-        n = s[0]
-        q2 = qs
-    elif s == (4,):
-        n = 1
-        q2 = tuple(x.reshape(1, 4) for x in qs)
-    else:
-        return None
-    tt = _batch_t(t, n, dt, len(s) == 2)
-    if tt is None:
-        return None
+    n, s, dt, tt = b
+    q2 = qs if len(s) == 2 else tuple(x.reshape(1, 4) for x in qs)
     o = empty(s, dt)
     if n and _squad_rows(n, q2, tt, o.reshape(n, 4)):
         return None
