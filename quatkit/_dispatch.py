@@ -33,6 +33,7 @@ from ._validate import (
     common_dtype,
     finish_out,
     flat,
+    number_dtype,
     prepare_out,
     raise_bad_quat,
     raise_nonfinite,
@@ -376,24 +377,14 @@ def _one_and_number(kernel, a: np.ndarray, b, k: int, cout: tuple, extra: tuple)
     da = a.dtype
     if da is not F64 and da is not F32:
         return None
-    tb = type(b)
-    if tb is float or tb is np.float64:
-        db = F64
-    elif tb is np.float32:
-        db = F32
-    elif tb is int:
-        if not -(2**53) <= b <= 2**53:
-            return None
-        db = F64
-    elif tb is _ND and b.ndim == 0 and (b.dtype is F64 or b.dtype is F32):
-        db = b.dtype
-    else:
+    db = number_dtype(b)
+    if db is None:
         return None
     dt = F64 if da is F64 or db is F64 else F32
     x2 = (a if da is dt else a.astype(dt)).reshape(1, k)
     # (a 0-d array of the precision as the general path's ``flat`` makes it: the same
     # view, read-only when it is, so the same specialisation)
-    y2 = b.reshape(1) if tb is _ND and db is dt else np.full(1, b, dt)
+    y2 = b.reshape(1) if type(b) is _ND and db is dt else np.full(1, b, dt)
     o = np.empty(cout, dt)
     if kernel.serial(x2, y2, o.reshape((1,) + cout), *extra):
         return None

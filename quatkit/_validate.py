@@ -37,6 +37,7 @@ __all__ = [
     "check_increasing",
     "raise_first_bad",
     "raise_beyond",
+    "number_dtype",
 ]
 
 
@@ -279,6 +280,24 @@ def raise_nonfinite(a: np.ndarray, name: str, core: int = 1):
         f"`{name}` contains {count} element(s) with NaN or infinite values "
         f"(first at index {first})."
     )
+
+
+def number_dtype(x):
+    """The precision :func:`as_float` gives ``x`` when it is one plain number a cheap
+    path may take: F64 for a Python float or an int that float64 holds exactly (and a
+    ``np.float64``), F32 for a ``np.float32``, the dtype of a 0-d float32/float64 array;
+    None for anything else (bool, other NumPy scalars and precisions, arrays with axes),
+    which the general paths convert and check themselves."""
+    tx = type(x)
+    if tx is float or tx is np.float64:
+        return F64
+    if tx is np.float32:
+        return F32
+    if tx is int:
+        return F64 if -(2**53) <= x <= 2**53 else None
+    if tx is np.ndarray and x.ndim == 0 and (x.dtype is F64 or x.dtype is F32):
+        return x.dtype
+    return None
 
 
 def raise_beyond(a, dt, name: str):

@@ -19,6 +19,7 @@ from .._validate import (
     check_increasing,
     common_dtype,
     finish_out,
+    number_dtype,
     prepare_out,
     raise_bad_quat,
     raise_beyond,
@@ -98,25 +99,21 @@ def _redo(kernel, code: int, a, b, t, out, flags) -> int:
     return code % _k.REDO
 
 
-# the parameters a cheap path takes as one number for the whole batch (bool is not one:
-# the general path decides about it)
-_SCALARS = (float, int, np.float64, np.float32)
 _F32_MAX = float(np.finfo(np.float32).max)
 
 
 def _batch_t(t, n: int, dt, batch: bool):
     """``t`` of a cheap path as a C-contiguous ``(n,)`` array of ``dt``: for a ``batch``
-    of ``n`` the array itself when it is one already, else one number (a Python or NumPy
-    scalar, or a 0-d float array) repeated, in ``dt`` as the general path rounds it; None
-    for anything else (an array ``t`` with one quaternion each broadcasts the result to
-    its shape: the general path's; a number beyond float32's range with float32
-    quaternions: the general path refuses it, warning once about the cast)."""
-    if type(t) is np.ndarray:
-        if batch and t.dtype is dt and t.shape == (n,) and t.flags.c_contiguous:
-            return t
-        if t.ndim != 0 or (t.dtype is not F64 and t.dtype is not F32):
-            return None  # (other precisions reach dt through float64 there)
-    elif type(t) not in _SCALARS or (type(t) is int and not -(2**53) <= t <= 2**53):
+    of ``n`` the array itself when it is one already, else one number
+    (:func:`~quatkit._validate.number_dtype`) repeated, in ``dt`` as the general path
+    rounds it; None for anything else (an array ``t`` with one quaternion each broadcasts
+    the result to its shape: the general path's; a number beyond float32's range with
+    float32 quaternions: the general path refuses it, warning once about the cast)."""
+    if batch and type(t) is np.ndarray and t.dtype is dt and t.shape == (n,) and (
+        t.flags.c_contiguous
+    ):
+        return t
+    if number_dtype(t) is None:  # (other precisions reach dt through float64 there)
         return None
     if dt is F32 and not abs(float(t)) <= _F32_MAX:
         return None
